@@ -1,0 +1,1 @@
+//! roller crate.
