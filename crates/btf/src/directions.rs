@@ -1,0 +1,660 @@
+//! Measured direction sets and interpolation between them (paper §3.1, DESIGN.md §5).
+//!
+//! A [`DirectionSet`] holds unit vectors in the *dataset's* frame (its own azimuth convention), read from
+//! the dataset's files. A [`DirectionInterpolator`] turns a query direction into three (index, weight)
+//! pairs with the paper's tetrahedron-volume weights w_k ∝ |det(P, P_k+1, P_k+2)|, on the triangle of a
+//! spherical Delaunay triangulation that contains P (default) or on the three nearest directions
+//! (`nearest3`, the paper's rule). Queries beyond the outermost ring are projected onto the rim: they take
+//! the weights of the closest boundary edge (or vertex), which continues the in-triangle weights
+//! continuously. Lookup is O(1): a grid over the hemisphere's orthographic projection lists, per cell, a
+//! conservative set of candidate triangles (or candidate points for `nearest3`).
+
+use crate::delaunay::spherical_delaunay;
+use glam::{DVec3, Vec3};
+
+/// Measured directions (unit vectors in the dataset frame) with their angles in degrees.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DirectionSet {
+    angles: Vec<(f32, f32)>,
+    dirs: Vec<Vec3>,
+}
+
+impl DirectionSet {
+    /// A set from (θ, φ) in degrees, in the given order (φ is wrapped to [0, 360)).
+    pub fn from_degrees(angles: impl IntoIterator<Item = (f32, f32)>) -> DirectionSet {
+        let angles: Vec<(f32, f32)> = angles
+            .into_iter()
+            .map(|(t, p)| {
+                (
+                    t,
+                    if t == 0.0 {
+                        0.0
+                    } else {
+                        crate::frame::wrap_deg(p)
+                    },
+                )
+            })
+            .collect();
+        let dirs = angles
+            .iter()
+            .map(|&(t, p)| crate::frame::Spherical::from_degrees(t, p).to_local())
+            .collect();
+        DirectionSet { angles, dirs }
+    }
+
+    /// Rings of directions: for each (θ, count), `count` azimuths from 0 in equal steps; angles are
+    /// rounded to integer degrees, as UBO2003 file names store them.
+    pub fn rings(rings: &[(u32, u32)]) -> DirectionSet {
+        let mut a = Vec::new();
+        for &(theta, count) in rings {
+            let count = if theta == 0 { 1 } else { count.max(1) };
+            for k in 0..count {
+                a.push((
+                    theta as f32,
+                    (360.0 * k as f32 / count as f32).round() % 360.0,
+                ));
+            }
+        }
+        DirectionSet::from_degrees(a)
+    }
+
+    /// The Bonn UBO2003 sampling (81 directions). Used to *generate* datasets; readers take their
+    /// directions from the files.
+    pub fn bonn() -> DirectionSet {
+        DirectionSet::rings(&[(0, 1), (15, 6), (30, 12), (45, 18), (60, 20), (75, 24)])
+    }
+
+    /// Number of directions.
+    pub fn len(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// True for an empty set.
+    pub fn is_empty(&self) -> bool {
+        self.dirs.is_empty()
+    }
+
+    /// The unit vectors, dataset frame.
+    pub fn directions(&self) -> &[Vec3] {
+        &self.dirs
+    }
+
+    /// (θ, φ) in degrees of every direction.
+    pub fn angles_deg(&self) -> &[(f32, f32)] {
+        &self.angles
+    }
+
+    /// The index of the direction with these angles (within 0.01°), if measured.
+    pub fn index_of(&self, theta_deg: f32, phi_deg: f32) -> Option<usize> {
+        let p = crate::frame::wrap_deg(phi_deg);
+        self.angles.iter().position(|&(t, q)| {
+            let d = (q - p).abs();
+            (t - theta_deg).abs() < 0.01 && (t == 0.0 || d.min(360.0 - d) < 0.01)
+        })
+    }
+
+    /// The index of the direction closest to the normal (largest cos θ).
+    pub fn most_frontal(&self) -> usize {
+        let mut best = 0;
+        for (i, d) in self.dirs.iter().enumerate() {
+            if d.z > self.dirs[best].z {
+                best = i;
+            }
+        }
+        best
+    }
+
+    /// The set grouped into rings of equal θ: (θ, azimuths in degrees), θ ascending.
+    pub fn ring_summary(&self) -> Vec<(f32, Vec<f32>)> {
+        let mut rings: Vec<(f32, Vec<f32>)> = Vec::new();
+        for &(t, p) in &self.angles {
+            match rings.iter_mut().find(|r| (r.0 - t).abs() < 1e-3) {
+                Some(r) => r.1.push(p),
+                None => rings.push((t, vec![p])),
+            }
+        }
+        rings.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for r in &mut rings {
+            r.1.sort_by(f32::total_cmp);
+        }
+        rings
+    }
+}
+
+/// How query directions are mapped to measured ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// The triangle of a spherical Delaunay triangulation containing the query (continuous weights).
+    #[default]
+    Delaunay,
+    /// The paper's rule: the three closest measured directions (weights jump when the set changes).
+    Nearest3,
+}
+
+impl std::str::FromStr for Interpolation {
+    type Err = crate::BtfError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "delaunay" => Ok(Interpolation::Delaunay),
+            "nearest3" => Ok(Interpolation::Nearest3),
+            _ => Err(crate::BtfError::Options(format!(
+                "unknown interpolation `{s}`; use `delaunay` or `nearest3`"
+            ))),
+        }
+    }
+}
+
+/// Three (direction index, weight) pairs; weights ≥ 0 and sum to 1; unused entries have weight 0.
+pub type Weights3 = [(u32, f32); 3];
+
+/// A triangle with its three edge-plane normals: `e[k]` is the normal of the plane through the origin and
+/// the edge opposite vertex k, so P·e[k] = det(P, v_k+1, v_k+2) is both the inside test and the weight.
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    v: [u32; 3],
+    e: [Vec3; 3],
+}
+
+/// A boundary edge (a, b) of the triangulation with the unit normal m of the plane O-a-b, pointing inward.
+#[derive(Debug, Clone, Copy)]
+struct RimEdge {
+    a: u32,
+    b: u32,
+    m: Vec3,
+}
+
+/// Cell → candidate list.
+#[derive(Debug, Clone)]
+struct Grid {
+    n: usize,
+    ranges: Vec<(u32, u32)>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    #[inline]
+    fn cell(&self, p: Vec3) -> usize {
+        let f = self.n as f32 * 0.5;
+        let cx = (((p.x + 1.0) * f) as usize).min(self.n - 1);
+        let cy = (((p.y + 1.0) * f) as usize).min(self.n - 1);
+        cy * self.n + cx
+    }
+
+    #[inline]
+    fn candidates(&self, p: Vec3) -> &[u32] {
+        let (s, l) = self.ranges[self.cell(p)];
+        &self.items[s as usize..(s + l) as usize]
+    }
+}
+
+/// Weights below this fraction are treated as exact zeros so that measured directions reproduce their slice
+/// exactly despite rounding in the angle conversions.
+const SNAP: f32 = 1e-5;
+
+/// Interpolation weights over one [`DirectionSet`], with an O(1) lookup grid.
+#[derive(Debug, Clone)]
+pub struct DirectionInterpolator {
+    mode: Interpolation,
+    dirs: Vec<Vec3>,
+    tris: Vec<Tri>,
+    rim: Vec<RimEdge>,
+    grid: Grid,
+    /// When the set spans no spherical area (one direction, or all on one great circle): nearest direction.
+    degenerate: bool,
+}
+
+const GRID: usize = 24;
+
+impl DirectionInterpolator {
+    /// Builds the triangulation (for [`Interpolation::Delaunay`]) and the lookup grid.
+    ///
+    /// A set that spans no spherical area (a single direction, or all directions on one great circle)
+    /// falls back to the nearest measured direction with weight 1.
+    pub fn new(set: &DirectionSet, mode: Interpolation) -> DirectionInterpolator {
+        let dirs: Vec<Vec3> = set.directions().to_vec();
+        let dpts: Vec<DVec3> = dirs.iter().map(|d| d.as_dvec3().normalize()).collect();
+        let tri_idx = if dirs.len() >= 3 {
+            spherical_delaunay(&dpts)
+        } else {
+            None
+        };
+        let degenerate = tri_idx.is_none();
+        let tris: Vec<Tri> = tri_idx
+            .clone()
+            .unwrap_or_default()
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| dpts[i as usize]);
+                let e = [b.cross(c), c.cross(a), a.cross(b)].map(|v| v.as_vec3());
+                Tri { v: *t, e }
+            })
+            .collect();
+        let mut rim = Vec::new();
+        if let Some(ti) = &tri_idx {
+            let mut directed = Vec::new();
+            for t in ti {
+                directed.extend([(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]);
+            }
+            for &(a, b) in &directed {
+                if !directed.contains(&(b, a)) {
+                    // Triangles are counter-clockwise from outside, so a × b points into the triangulation.
+                    let m = dpts[a as usize]
+                        .cross(dpts[b as usize])
+                        .normalize()
+                        .as_vec3();
+                    rim.push(RimEdge { a, b, m });
+                }
+            }
+        }
+        let grid = Self::build_grid(&dirs, &tris, mode, degenerate);
+        DirectionInterpolator {
+            mode,
+            dirs,
+            tris,
+            rim,
+            grid,
+            degenerate,
+        }
+    }
+
+    /// The interpolation mode.
+    pub fn mode(&self) -> Interpolation {
+        self.mode
+    }
+
+    /// Triangles of the Delaunay triangulation (vertex indices, counter-clockwise from outside).
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        self.tris.iter().map(|t| t.v).collect()
+    }
+
+    /// Boundary edges (a, b) of the triangulation.
+    pub fn rim_edges(&self) -> Vec<(u32, u32)> {
+        self.rim.iter().map(|r| (r.a, r.b)).collect()
+    }
+
+    /// The number of measured directions.
+    pub fn len(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// True when there are no directions.
+    pub fn is_empty(&self) -> bool {
+        self.dirs.is_empty()
+    }
+
+    fn build_grid(dirs: &[Vec3], tris: &[Tri], mode: Interpolation, degenerate: bool) -> Grid {
+        let n = GRID;
+        let mut ranges = Vec::with_capacity(n * n);
+        let mut items = Vec::new();
+        // Circumscribed caps of the triangles: centre and angular radius.
+        let caps: Vec<(Vec3, f32)> = tris
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.v.map(|i| dirs[i as usize].as_dvec3());
+                let mut cen = (b - a).cross(c - a).normalize();
+                if cen.dot(a) < 0.0 {
+                    cen = -cen;
+                }
+                let r = cen.dot(a).clamp(-1.0, 1.0).acos();
+                (cen.as_vec3(), r as f32)
+            })
+            .collect();
+        for cy in 0..n {
+            for cx in 0..n {
+                let (cen, rad) = cell_cap(cx, cy, n);
+                let start = items.len() as u32;
+                if degenerate {
+                    // Nothing to list: the nearest direction is found by scanning (sets of ≤ 2 or collinear).
+                } else if mode == Interpolation::Delaunay {
+                    let mut list: Vec<(f32, u32)> = caps
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, (c, r))| angle(cen, *c) <= rad + r + 1e-3)
+                        .map(|(i, (c, _))| (angle(cen, *c), i as u32))
+                        .collect();
+                    list.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    items.extend(list.iter().map(|x| x.1));
+                } else {
+                    // A query q in the cell has its 3 nearest within d3(centre) + rad, so they lie within
+                    // d3(centre) + 2·rad of the centre.
+                    let mut d: Vec<(f32, u32)> = dirs
+                        .iter()
+                        .enumerate()
+                        .map(|(i, p)| (angle(cen, *p), i as u32))
+                        .collect();
+                    d.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    let d3 = d[2.min(d.len() - 1)].0;
+                    items.extend(
+                        d.iter()
+                            .filter(|x| x.0 <= d3 + 2.0 * rad + 1e-3)
+                            .map(|x| x.1),
+                    );
+                }
+                ranges.push((start, items.len() as u32 - start));
+            }
+        }
+        Grid { n, ranges, items }
+    }
+
+    /// Interpolation weights for a unit query direction `p` in the dataset frame (z ≥ 0).
+    ///
+    /// Always three pairs; weights are ≥ 0 and sum to 1; at a measured direction the result is exactly
+    /// that direction with weight 1.
+    #[inline]
+    pub fn weights(&self, p: Vec3) -> Weights3 {
+        if self.degenerate {
+            return [(self.nearest(p), 1.0), (0, 0.0), (0, 0.0)];
+        }
+        match self.mode {
+            Interpolation::Delaunay => self.delaunay(p),
+            Interpolation::Nearest3 => self.nearest3(p),
+        }
+    }
+
+    fn nearest(&self, p: Vec3) -> u32 {
+        let mut best = (f32::NEG_INFINITY, 0u32);
+        for (i, d) in self.dirs.iter().enumerate() {
+            let c = d.dot(p);
+            if c > best.0 {
+                best = (c, i as u32);
+            }
+        }
+        best.1
+    }
+
+    #[inline]
+    fn delaunay(&self, p: Vec3) -> Weights3 {
+        for &ti in self.grid.candidates(p) {
+            let t = &self.tris[ti as usize];
+            let w = [t.e[0].dot(p), t.e[1].dot(p), t.e[2].dot(p)];
+            if w[0] >= -1e-7 && w[1] >= -1e-7 && w[2] >= -1e-7 {
+                return finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]);
+            }
+        }
+        self.rim_weights(p)
+    }
+
+    /// The query is outside the triangulated cap: weights of its projection onto the closest boundary
+    /// edge (or vertex). Continuous with the in-triangle weights on the boundary.
+    fn rim_weights(&self, p: Vec3) -> Weights3 {
+        let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
+        for r in &self.rim {
+            let (a, b) = (self.dirs[r.a as usize], self.dirs[r.b as usize]);
+            let q = p - r.m * r.m.dot(p);
+            let wa = q.cross(b).dot(r.m);
+            let wb = a.cross(q).dot(r.m);
+            let (score, w) = if wa >= 0.0 && wb >= 0.0 && wa + wb > 0.0 {
+                (q.length(), [(r.a, wa), (r.b, wb), (r.a, 0.0)])
+            } else if a.dot(p) >= b.dot(p) {
+                (a.dot(p), [(r.a, 1.0), (r.b, 0.0), (r.a, 0.0)])
+            } else {
+                (b.dot(p), [(r.b, 1.0), (r.a, 0.0), (r.b, 0.0)])
+            };
+            if score > best.0 {
+                best = (score, w);
+            }
+        }
+        finish(best.1)
+    }
+
+    #[inline]
+    fn nearest3(&self, p: Vec3) -> Weights3 {
+        let mut best = [(f32::NEG_INFINITY, 0u32); 3];
+        for &i in self.grid.candidates(p) {
+            let c = self.dirs[i as usize].dot(p);
+            if c > best[2].0 {
+                best[2] = (c, i);
+                if best[2].0 > best[1].0 {
+                    best.swap(1, 2);
+                    if best[1].0 > best[0].0 {
+                        best.swap(0, 1);
+                    }
+                }
+            }
+        }
+        let [p1, p2, p3] = best.map(|b| self.dirs[b.1 as usize]);
+        let w = [
+            p.dot(p2.cross(p3)).abs(),
+            p.dot(p3.cross(p1)).abs(),
+            p.dot(p1.cross(p2)).abs(),
+        ];
+        if w[0] + w[1] + w[2] <= 1e-12 {
+            return [(best[0].1, 1.0), (best[1].1, 0.0), (best[2].1, 0.0)];
+        }
+        finish([(best[0].1, w[0]), (best[1].1, w[1]), (best[2].1, w[2])])
+    }
+
+    /// Reference Delaunay weights by scanning every triangle (no grid); for tests and checks.
+    pub fn weights_scan(&self, p: Vec3) -> Weights3 {
+        if self.degenerate {
+            return [(self.nearest(p), 1.0), (0, 0.0), (0, 0.0)];
+        }
+        for t in &self.tris {
+            let w = [t.e[0].dot(p), t.e[1].dot(p), t.e[2].dot(p)];
+            if w[0] >= -1e-7 && w[1] >= -1e-7 && w[2] >= -1e-7 {
+                return finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]);
+            }
+        }
+        self.rim_weights(p)
+    }
+}
+
+/// Clamps, normalises and snaps negligible weights to zero.
+#[inline]
+fn finish(mut w: Weights3) -> Weights3 {
+    let mut s = 0.0;
+    for x in &mut w {
+        x.1 = x.1.max(0.0);
+        s += x.1;
+    }
+    if s <= 0.0 {
+        return [(w[0].0, 1.0), (w[1].0, 0.0), (w[2].0, 0.0)];
+    }
+    let mut s2 = 0.0;
+    for x in &mut w {
+        x.1 /= s;
+        if x.1 < SNAP {
+            x.1 = 0.0;
+        }
+        s2 += x.1;
+    }
+    for x in &mut w {
+        x.1 /= s2;
+    }
+    // Dominant weight first, so a measured direction reads (i, 1), (_, 0), (_, 0).
+    if w[1].1 > w[0].1 {
+        w.swap(0, 1);
+    }
+    if w[2].1 > w[0].1 {
+        w.swap(0, 2);
+    }
+    w
+}
+
+fn angle(a: Vec3, b: Vec3) -> f32 {
+    a.dot(b).clamp(-1.0, 1.0).acos()
+}
+
+/// The lifted region of grid cell (cx, cy) on the upper hemisphere: centre direction and a conservative
+/// angular radius (sampled maximum with a safety margin; the orthographic lift stretches toward the rim).
+fn cell_cap(cx: usize, cy: usize, n: usize) -> (Vec3, f32) {
+    const S: usize = 12;
+    let lift = |x: f32, y: f32| {
+        let r2 = x * x + y * y;
+        if r2 >= 1.0 {
+            let r = r2.sqrt();
+            Vec3::new(x / r, y / r, 0.0)
+        } else {
+            Vec3::new(x, y, (1.0 - r2).sqrt())
+        }
+    };
+    let h = 2.0 / n as f32;
+    let (x0, y0) = (-1.0 + cx as f32 * h, -1.0 + cy as f32 * h);
+    let mut pts = Vec::with_capacity((S + 1) * (S + 1));
+    for j in 0..=S {
+        for i in 0..=S {
+            pts.push(lift(
+                x0 + h * i as f32 / S as f32,
+                y0 + h * j as f32 / S as f32,
+            ));
+        }
+    }
+    let cen = pts.iter().copied().sum::<Vec3>().normalize_or(Vec3::Z);
+    let rad = pts.iter().map(|p| angle(cen, *p)).fold(0.0f32, f32::max);
+    (cen, rad * 1.15 + 0.01)
+}
+
+/// Combines light and view weights into up to 9 (light, view, weight) triples (zero weights dropped).
+#[inline]
+pub fn combine(light: &Weights3, view: &Weights3) -> ([(u32, u32, f32); 9], usize) {
+    let mut out = [(0u32, 0u32, 0.0f32); 9];
+    let mut n = 0;
+    for &(l, wl) in light {
+        if wl <= 0.0 {
+            continue;
+        }
+        for &(v, wv) in view {
+            if wv <= 0.0 {
+                continue;
+            }
+            out[n] = (l, v, wl * wv);
+            n += 1;
+        }
+    }
+    (out, n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
+        crate::frame::Spherical::from_degrees(theta_deg, phi_deg).to_local()
+    }
+
+    fn dense(w: &Weights3, n: usize) -> Vec<f32> {
+        let mut v = vec![0.0; n];
+        for &(i, x) in w {
+            v[i as usize] += x;
+        }
+        v
+    }
+
+    fn sets() -> Vec<DirectionSet> {
+        vec![
+            DirectionSet::bonn(),
+            DirectionSet::rings(&[(0, 1), (30, 6), (60, 12)]),
+            // Irregular: no pole, offset ring.
+            DirectionSet::from_degrees([
+                (20.0, 10.0),
+                (25.0, 130.0),
+                (22.0, 250.0),
+                (50.0, 70.0),
+                (55.0, 190.0),
+                (52.0, 310.0),
+                (70.0, 0.0),
+            ]),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn weights_nonnegative_sum_to_one(th in 0.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3, near in any::<bool>()) {
+            let set = &sets()[k];
+            let mode = if near { Interpolation::Nearest3 } else { Interpolation::Delaunay };
+            let it = DirectionInterpolator::new(set, mode);
+            let w = it.weights(dir(th, ph));
+            let s: f32 = w.iter().map(|x| x.1).sum();
+            prop_assert!((s - 1.0).abs() < 1e-5);
+            prop_assert!(w.iter().all(|x| x.1 >= 0.0 && (x.0 as usize) < set.len()));
+        }
+
+        #[test]
+        fn measured_direction_returns_itself(k in 0usize..3, pick in any::<prop::sample::Index>(), near in any::<bool>()) {
+            let set = &sets()[k];
+            let mode = if near { Interpolation::Nearest3 } else { Interpolation::Delaunay };
+            let it = DirectionInterpolator::new(set, mode);
+            let i = pick.index(set.len());
+            let (t, p) = set.angles_deg()[i];
+            // Through the angle conversion, as a renderer would produce it.
+            let w = it.weights(dir(t, p));
+            prop_assert_eq!(w[0], (i as u32, 1.0));
+            prop_assert_eq!(w[1].1, 0.0);
+            prop_assert_eq!(w[2].1, 0.0);
+        }
+
+        #[test]
+        fn delaunay_weights_are_continuous(th in 0.0f32..89.0, ph in 0.0f32..360.0, dth in -1.0f32..1.0, dph in -1.0f32..1.0, k in 0usize..3) {
+            let set = &sets()[k];
+            let it = DirectionInterpolator::new(set, Interpolation::Delaunay);
+            let eps = 1e-3; // degrees
+            let a = dense(&it.weights(dir(th, ph)), set.len());
+            let b = dense(&it.weights(dir((th + dth * eps).max(0.0), ph + dph * eps)), set.len());
+            let jump: f32 = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum();
+            // Lipschitz: a 1e-3° move changes weights by far less than the 1/(triangle size) bound allows.
+            prop_assert!(jump < 2e-3, "jump {} at θ={} φ={}", jump, th, ph);
+        }
+
+        #[test]
+        fn grid_agrees_with_scan(th in 0.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3) {
+            let set = &sets()[k];
+            let it = DirectionInterpolator::new(set, Interpolation::Delaunay);
+            let p = dir(th, ph);
+            let a = dense(&it.weights(p), set.len());
+            let b = dense(&it.weights_scan(p), set.len());
+            let d: f32 = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum();
+            prop_assert!(d < 1e-4);
+        }
+
+        #[test]
+        fn nearest3_picks_the_three_closest(th in 0.0f32..90.0, ph in 0.0f32..360.0) {
+            let set = DirectionSet::bonn();
+            let it = DirectionInterpolator::new(&set, Interpolation::Nearest3);
+            let p = dir(th, ph);
+            let w = it.weights(p);
+            let mut all: Vec<f32> = set.directions().iter().map(|d| d.dot(p)).collect();
+            all.sort_by(|a, b| b.total_cmp(a));
+            let got: Vec<f32> = w.iter().map(|x| set.directions()[x.0 as usize].dot(p)).collect();
+            for g in got {
+                prop_assert!(g >= all[2] - 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn rim_projection_beyond_outer_ring_matches_the_edge() {
+        let set = DirectionSet::bonn();
+        let it = DirectionInterpolator::new(&set, Interpolation::Delaunay);
+        // Halfway in azimuth between two rim directions (75°, 0°) and (75°, 15°), below the ring.
+        let w = it.weights(dir(85.0, 7.5));
+        let a = set.index_of(75.0, 0.0).unwrap() as u32;
+        let b = set.index_of(75.0, 15.0).unwrap() as u32;
+        let d = dense(&w, set.len());
+        assert!(
+            (d[a as usize] - 0.5).abs() < 1e-3 && (d[b as usize] - 0.5).abs() < 1e-3,
+            "{w:?}"
+        );
+        // Straight below a rim direction: that direction alone.
+        let w = it.weights(dir(89.0, 30.0));
+        assert_eq!(w[0], (set.index_of(75.0, 30.0).unwrap() as u32, 1.0));
+    }
+
+    #[test]
+    fn single_direction_set() {
+        let set = DirectionSet::from_degrees([(0.0, 0.0)]);
+        let it = DirectionInterpolator::new(&set, Interpolation::Delaunay);
+        assert_eq!(it.weights(dir(40.0, 100.0)), [(0, 1.0), (0, 0.0), (0, 0.0)]);
+    }
+
+    #[test]
+    fn combine_makes_products() {
+        let l = [(1, 0.5), (2, 0.5), (3, 0.0)];
+        let v = [(4, 0.25), (5, 0.75), (6, 0.0)];
+        let (c, n) = combine(&l, &v);
+        assert_eq!(n, 4);
+        let s: f32 = c[..n].iter().map(|x| x.2).sum();
+        assert!((s - 1.0).abs() < 1e-6);
+        assert_eq!(c[1], (1, 5, 0.375));
+    }
+}
