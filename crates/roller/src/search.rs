@@ -1,0 +1,200 @@
+//! Candidate search over tile positions for one tile size: integral images of the wrap
+//! continuation errors give every origin's coarse overlap error in O(1), the best few (after
+//! non-maximum suppression) get the exact two cyclic cuts.
+
+use rayon::prelude::*;
+
+use crate::FeatureImage;
+use crate::toroidal::{ToroidalTile, double_toroidal};
+
+/// Summed-area table over a `w × h` map, `(w+1) × (h+1)` entries.
+struct Integral {
+    w: usize,
+    sums: Vec<f64>,
+}
+
+impl Integral {
+    fn new(values: &[f64], w: usize, h: usize) -> Integral {
+        let mut sums = vec![0.0f64; (w + 1) * (h + 1)];
+        for y in 0..h {
+            let mut row = 0.0;
+            for x in 0..w {
+                row += values[y * w + x];
+                sums[(y + 1) * (w + 1) + x + 1] = sums[y * (w + 1) + x + 1] + row;
+            }
+        }
+        Integral { w, sums }
+    }
+
+    /// Sum over columns `x0..x1`, rows `y0..y1`.
+    fn boxsum(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> f64 {
+        let s = |x: usize, y: usize| self.sums[y * (self.w + 1) + x];
+        s(x1, y1) - s(x0, y1) - s(x1, y0) + s(x0, y0)
+    }
+}
+
+/// Coarse score of every admissible origin for tile side `t`, overlap `o`:
+/// mean continuation error over the left strip and over the top strip of the region.
+/// Returns `(score, x, y)` sorted best first (ties by position, so the order is deterministic).
+pub fn coarse_candidates(f: &FeatureImage, t: usize, o: usize) -> Vec<(f64, usize, usize)> {
+    let (w, h) = (f.width, f.height);
+    if t + o > w || t + o > h {
+        return Vec::new();
+    }
+    // dw(x, y) = d(F(x, y), F(x + t, y)); dh(x, y) = d(F(x, y), F(x, y + t)).
+    let dw: Vec<f64> = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                if x + t < w {
+                    f.distance2((x, y), (x + t, y)) as f64
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    let dh: Vec<f64> = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                if y + t < h {
+                    f.distance2((x, y), (x, y + t)) as f64
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    let (iw, ih) = (Integral::new(&dw, w, h), Integral::new(&dh, w, h));
+    let norm = 1.0 / (o * (t + o)) as f64;
+    let mut out: Vec<(f64, usize, usize)> = (0..=h - t - o)
+        .into_par_iter()
+        .flat_map_iter(|r| {
+            let (iw, ih) = (&iw, &ih);
+            (0..=w - t - o).map(move |s| {
+                let ev = iw.boxsum(s, r, s + o, r + t + o);
+                let eh = ih.boxsum(s, r, s + t + o, r + o);
+                ((ev + eh) * norm, s, r)
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.2, a.1).cmp(&(b.2, b.1))));
+    out
+}
+
+/// Whether the `(t+o)²` regions at a and b overlap.
+pub fn regions_overlap(a: (usize, usize), b: (usize, usize), side: usize) -> bool {
+    a.0.abs_diff(b.0) < side && a.1.abs_diff(b.1) < side
+}
+
+/// Picks up to `keep` origins from the sorted coarse list, each at Chebyshev distance
+/// ≥ `spacing` from those already kept (non-maximum suppression).
+pub fn suppress(
+    sorted: &[(f64, usize, usize)],
+    keep: usize,
+    spacing: usize,
+) -> Vec<(usize, usize)> {
+    let mut kept: Vec<(usize, usize)> = Vec::with_capacity(keep);
+    for &(_, x, y) in sorted {
+        if kept.len() >= keep {
+            break;
+        }
+        if kept
+            .iter()
+            .all(|&(kx, ky)| kx.abs_diff(x).max(ky.abs_diff(y)) >= spacing)
+        {
+            kept.push((x, y));
+        }
+    }
+    kept
+}
+
+/// The result of searching one tile size.
+#[derive(Clone, Debug)]
+pub struct SizeResult {
+    /// Tile side.
+    pub size: usize,
+    /// Overlap.
+    pub overlap: usize,
+    /// `count` tiles from non-overlapping regions, best q first.
+    pub tiles: Vec<ToroidalTile>,
+    /// Mean q of the chosen tiles.
+    pub score: f64,
+}
+
+/// Finds `count` double-toroidal tiles of side `t` from pairwise disjoint sample regions,
+/// minimising their cut cost. `None` when the sample cannot host `count` disjoint regions.
+pub fn search_size(
+    f: &FeatureImage,
+    t: usize,
+    count: usize,
+    candidates: usize,
+    gbar: f64,
+) -> Option<SizeResult> {
+    let o = crate::toroidal::overlap_for(t);
+    let sorted = coarse_candidates(f, t, o);
+    if sorted.is_empty() {
+        return None;
+    }
+    let side = t + o;
+    let mut origins = suppress(&sorted, candidates.max(count), (t / 4).max(1));
+    let evaluate = |origins: &[(usize, usize)]| -> Vec<ToroidalTile> {
+        let mut tiles: Vec<ToroidalTile> = origins
+            .par_iter()
+            .map(|&(s, r)| double_toroidal(f, s, r, t, o, gbar))
+            .collect();
+        tiles.sort_by(|a, b| {
+            a.q.total_cmp(&b.q)
+                .then((a.origin_y, a.origin_x).cmp(&(b.origin_y, b.origin_x)))
+        });
+        tiles
+    };
+    let pick_disjoint = |tiles: &[ToroidalTile]| -> Vec<ToroidalTile> {
+        let mut chosen: Vec<ToroidalTile> = Vec::new();
+        for tile in tiles {
+            if chosen.len() == count {
+                break;
+            }
+            let here = (tile.origin_x, tile.origin_y);
+            if chosen
+                .iter()
+                .all(|c| !regions_overlap((c.origin_x, c.origin_y), here, side))
+            {
+                chosen.push(tile.clone());
+            }
+        }
+        chosen
+    };
+    let mut chosen = pick_disjoint(&evaluate(&origins));
+    if chosen.len() < count {
+        // The suppressed list clusters in the best area: add the best coarse origins that are
+        // disjoint from each other, which exist whenever the sample can host `count` regions.
+        let mut disjoint: Vec<(usize, usize)> = Vec::new();
+        for &(_, x, y) in &sorted {
+            if disjoint.iter().all(|&d| !regions_overlap(d, (x, y), side)) {
+                disjoint.push((x, y));
+                if disjoint.len() == count {
+                    break;
+                }
+            }
+        }
+        origins.extend(disjoint.iter().copied());
+        origins.sort_unstable();
+        origins.dedup();
+        chosen = pick_disjoint(&evaluate(&origins));
+        if chosen.len() < count && disjoint.len() == count {
+            chosen = evaluate(&disjoint);
+        }
+    }
+    if chosen.len() < count {
+        return None;
+    }
+    let score = chosen.iter().map(|t| t.q).sum::<f64>() / count as f64;
+    Some(SizeResult {
+        size: t,
+        overlap: o,
+        tiles: chosen,
+        score,
+    })
+}

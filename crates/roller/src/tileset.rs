@@ -1,0 +1,348 @@
+//! The synthesis side: a tile set (coordinate maps, colour count, seed) and its stateless O(1)
+//! lookup, plus the on-disk cache format.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::hash::{column_hash, pick, row_hash, seed_key};
+use crate::{AnalysisParams, AnalysisReport, RollerError};
+
+/// Bump when the analysis or the file layout changes: old caches then stop matching.
+pub const FORMAT_VERSION: u32 = 1;
+const MAGIC: &[u8; 8] = b"BTFROLL\0";
+
+/// A complete tile set: the enlarged texture at integer texel (x, y) is the sample texel
+/// [`TileSet::lookup`]`(x, y)`, for every slice alike.
+///
+/// With C colours (C = the number of distinct toroidal source tiles) the set holds all C⁴
+/// corner tiles; lattice point (i, j) gets colour `pick(hash(seed, i, j), C)`, and tile (i, j),
+/// covering texels `[i·t, (i+1)·t) × [j·t, (j+1)·t)`, is the one whose corners NW = (i, j),
+/// NE = (i+1, j), SW = (i, j+1), SE = (i+1, j+1) have those colours. Neighbouring tiles hash the
+/// same shared corners, so they always agree; the set is complete, so a tile always exists.
+/// C = 1 is one toroidal tile repeated; [`TileSet::identity`] repeats the sample unchanged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TileSet {
+    tile_width: u32,
+    tile_height: u32,
+    colours: u32,
+    seed: u64,
+    key: u64,
+    sample_width: u32,
+    sample_height: u32,
+    /// Tile-major maps, `(id · th + y) · tw + x`, packed `sx | sy << 16`.
+    maps: Vec<u32>,
+    fingerprint: u64,
+    report: AnalysisReport,
+}
+
+/// What the file stores besides the maps.
+#[derive(Serialize, Deserialize)]
+struct Header {
+    format_version: u32,
+    fingerprint: String,
+    tile_width: u32,
+    tile_height: u32,
+    colours: u32,
+    seed: u64,
+    sample_width: u32,
+    sample_height: u32,
+    tile_count: u64,
+    body_checksum: String,
+    report: AnalysisReport,
+}
+
+impl TileSet {
+    /// Assembles a tile set; `maps` must hold `colours⁴` (or 1 when `colours` = 1) tiles.
+    pub(crate) fn from_parts(
+        tile_width: u32,
+        tile_height: u32,
+        colours: u32,
+        seed: u64,
+        sample: (u32, u32),
+        maps: Vec<u32>,
+        report: AnalysisReport,
+    ) -> TileSet {
+        debug_assert_eq!(
+            maps.len() as u64,
+            tile_count(colours) * tile_width as u64 * tile_height as u64
+        );
+        TileSet {
+            tile_width,
+            tile_height,
+            colours,
+            seed,
+            key: seed_key(seed),
+            sample_width: sample.0,
+            sample_height: sample.1,
+            maps,
+            fingerprint: 0,
+            report,
+        }
+    }
+
+    /// No synthesis: the `width × height` sample repeats as it is (`--btf-tiles 0`).
+    pub fn identity(width: u32, height: u32) -> TileSet {
+        let (w, h) = (width.clamp(1, 65_535), height.clamp(1, 65_535));
+        let maps = (0..h)
+            .flat_map(|y| (0..w).map(move |x| x | (y << 16)))
+            .collect();
+        let report = AnalysisReport {
+            tile_size: w.max(h),
+            ..AnalysisReport::default()
+        };
+        TileSet::from_parts(w, h, 1, 0, (w, h), maps, report)
+    }
+
+    /// The sample texel `(sx, sy)` shown at integer texel (x, y) of the enlarged texture, for
+    /// any x, y (negative included). Pure, stateless and O(1): two Euclidean divisions, six
+    /// hash mixes and one table read.
+    #[inline]
+    pub fn lookup(&self, x: i64, y: i64) -> (u32, u32) {
+        let (tw, th) = (self.tile_width as i64, self.tile_height as i64);
+        let (i, lx) = (x.div_euclid(tw), x.rem_euclid(tw));
+        let (j, ly) = (y.div_euclid(th), y.rem_euclid(th));
+        let id = if self.colours == 1 {
+            0
+        } else {
+            self.tile_id(i, j)
+        };
+        let p = self.maps[(id * th as usize + ly as usize) * tw as usize + lx as usize];
+        (p & 0xffff, p >> 16)
+    }
+
+    /// The tile id at tile coordinates (i, j): `((nw·C + ne)·C + sw)·C + se`.
+    #[inline]
+    pub fn tile_id(&self, i: i64, j: i64) -> usize {
+        let c = self.colours;
+        let west = column_hash(self.key, i);
+        let east = column_hash(self.key, i.wrapping_add(1));
+        let nw = pick(row_hash(west, j), c);
+        let sw = pick(row_hash(west, j.wrapping_add(1)), c);
+        let ne = pick(row_hash(east, j), c);
+        let se = pick(row_hash(east, j.wrapping_add(1)), c);
+        (((nw * c + ne) * c + sw) * c + se) as usize
+    }
+
+    /// Colour of lattice point (i, j) (the corner shared by the four tiles around it).
+    pub fn corner_colour(&self, i: i64, j: i64) -> u32 {
+        pick(row_hash(column_hash(self.key, i), j), self.colours)
+    }
+
+    /// The map of tile `id`: `(sx, sy)` for local (x, y) at index `y · tile_width + x`.
+    pub fn tile_map(&self, id: usize) -> impl Iterator<Item = (u32, u32)> + '_ {
+        let n = (self.tile_width * self.tile_height) as usize;
+        self.maps[id * n..(id + 1) * n]
+            .iter()
+            .map(|&p| (p & 0xffff, p >> 16))
+    }
+
+    /// Tile width in texels.
+    pub fn tile_width(&self) -> u32 {
+        self.tile_width
+    }
+    /// Tile height in texels (equal to the width except for [`TileSet::identity`]).
+    pub fn tile_height(&self) -> u32 {
+        self.tile_height
+    }
+    /// Colours per corner (= distinct toroidal source tiles); 1 means plain repetition.
+    pub fn colours(&self) -> u32 {
+        self.colours
+    }
+    /// Number of tiles in the set (C⁴, or 1).
+    pub fn tile_count(&self) -> usize {
+        tile_count(self.colours) as usize
+    }
+    /// Seed of the corner hash.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+    /// Sample size the maps point into.
+    pub fn sample_size(&self) -> (u32, u32) {
+        (self.sample_width, self.sample_height)
+    }
+    /// Whether this set merely repeats the sample (no synthesis).
+    pub fn is_identity(&self) -> bool {
+        self.colours == 1
+            && (self.tile_width, self.tile_height) == (self.sample_width, self.sample_height)
+            && self.maps.iter().enumerate().all(|(k, &p)| {
+                p == (k as u32 % self.tile_width) | ((k as u32 / self.tile_width) << 16)
+            })
+    }
+    /// What the analysis found and how long it took.
+    pub fn report(&self) -> &AnalysisReport {
+        &self.report
+    }
+    pub(crate) fn report_mut(&mut self) -> &mut AnalysisReport {
+        &mut self.report
+    }
+    /// Fingerprint of the dataset and parameters this set was made for (0 = not set).
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
+    }
+    /// Records the fingerprint (see [`fingerprint`]) that [`TileSet::save`] writes.
+    pub fn set_fingerprint(&mut self, fingerprint: u64) {
+        self.fingerprint = fingerprint;
+    }
+
+    /// Writes the set atomically: a temporary file in the same folder, flushed to disk, then
+    /// renamed over `path`, so a crash never leaves a half-written cache behind.
+    pub fn save(&self, path: &Path) -> Result<(), RollerError> {
+        let io = |source| RollerError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut body = Vec::with_capacity(self.maps.len() * 4);
+        for &p in &self.maps {
+            body.extend_from_slice(&p.to_le_bytes());
+        }
+        let header = Header {
+            format_version: FORMAT_VERSION,
+            fingerprint: format!("{:016x}", self.fingerprint),
+            tile_width: self.tile_width,
+            tile_height: self.tile_height,
+            colours: self.colours,
+            seed: self.seed,
+            sample_width: self.sample_width,
+            sample_height: self.sample_height,
+            tile_count: tile_count(self.colours),
+            body_checksum: format!("{:016x}", crate::hash::fnv1a64(&body)),
+            report: self.report.clone(),
+        };
+        let header = serde_json::to_vec(&header).map_err(|e| io(std::io::Error::other(e)))?;
+        let file_name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "tiles".into());
+        let tmp = path.with_file_name(format!(".{file_name}.{}.tmp", std::process::id()));
+        let write = || -> std::io::Result<()> {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(MAGIC)?;
+            f.write_all(&FORMAT_VERSION.to_le_bytes())?;
+            f.write_all(&(header.len() as u64).to_le_bytes())?;
+            f.write_all(&header)?;
+            f.write_all(&body)?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, path)
+        };
+        write().map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
+    }
+
+    /// Reads a set written by [`TileSet::save`]; fails unless its fingerprint is
+    /// `expected_fingerprint` and the file is intact.
+    pub fn load(path: &Path, expected_fingerprint: u64) -> Result<TileSet, RollerError> {
+        let bytes = std::fs::read(path).map_err(|source| RollerError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let corrupt = |reason: String| RollerError::Corrupt {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if bytes.len() < 20 || &bytes[..8] != MAGIC {
+            return Err(corrupt("not a roller tile-set file".into()));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return Err(corrupt(format!(
+                "format version {version}, this build reads {FORMAT_VERSION}"
+            )));
+        }
+        let header_len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        let header_end = 20u64
+            .checked_add(header_len)
+            .filter(|&e| e <= bytes.len() as u64)
+            .ok_or_else(|| corrupt("truncated header".into()))? as usize;
+        let header: Header = serde_json::from_slice(&bytes[20..header_end])
+            .map_err(|e| corrupt(format!("unreadable header: {e}")))?;
+        let found = u64::from_str_radix(&header.fingerprint, 16)
+            .map_err(|_| corrupt("unreadable fingerprint".into()))?;
+        if found != expected_fingerprint {
+            return Err(RollerError::FingerprintMismatch {
+                path: path.to_path_buf(),
+                expected: expected_fingerprint,
+                found,
+            });
+        }
+        let body = &bytes[header_end..];
+        let checksum = format!("{:016x}", crate::hash::fnv1a64(body));
+        if checksum != header.body_checksum {
+            return Err(corrupt("checksum mismatch".into()));
+        }
+        let (tw, th, c) = (header.tile_width, header.tile_height, header.colours);
+        if tw == 0
+            || th == 0
+            || c == 0
+            || c > crate::MAX_TILES
+            || header.tile_count != tile_count(c)
+        {
+            return Err(corrupt(format!(
+                "inconsistent header: tiles {tw}×{th}, {c} colours, {} tiles",
+                header.tile_count
+            )));
+        }
+        let texels = tile_count(c)
+            .checked_mul(tw as u64 * th as u64)
+            .ok_or_else(|| corrupt("tile count overflows".into()))?;
+        if body.len() as u64 != texels * 4 {
+            return Err(corrupt(format!(
+                "body holds {} bytes, expected {}",
+                body.len(),
+                texels * 4
+            )));
+        }
+        let maps: Vec<u32> = body
+            .chunks_exact(4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        if let Some(p) = maps
+            .iter()
+            .find(|&&p| (p & 0xffff) >= header.sample_width || (p >> 16) >= header.sample_height)
+        {
+            return Err(corrupt(format!(
+                "map entry ({}, {}) lies outside the {}×{} sample",
+                p & 0xffff,
+                p >> 16,
+                header.sample_width,
+                header.sample_height
+            )));
+        }
+        let mut set = TileSet::from_parts(
+            tw,
+            th,
+            c,
+            header.seed,
+            (header.sample_width, header.sample_height),
+            maps,
+            header.report,
+        );
+        set.fingerprint = found;
+        Ok(set)
+    }
+}
+
+fn tile_count(colours: u32) -> u64 {
+    (colours as u64).pow(4)
+}
+
+/// A stable fingerprint of a dataset and the analysis parameters, for the on-disk cache.
+///
+/// `dataset_id` should name everything about the features that the parameters do not: e.g.
+/// the dataset path and its manifest or file list, the slice subset and the component count.
+/// Includes [`FORMAT_VERSION`], so caches from an older analysis stop matching.
+pub fn fingerprint(dataset_id: &str, params: &AnalysisParams) -> u64 {
+    let text = format!(
+        "roller v{FORMAT_VERSION}\ndataset {dataset_id}\ntiles {}\ntile_size {}\nseed {}\nmax_seam_ratio {:?}\nseam_band {}\ncandidates {}\n",
+        params.tiles,
+        params.tile_size,
+        params.seed,
+        params.max_seam_ratio,
+        params.seam_band,
+        params.candidates,
+    );
+    crate::hash::fnv1a64(text.as_bytes())
+}
