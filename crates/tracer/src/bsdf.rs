@@ -1,0 +1,312 @@
+//! The scattering interface every material implements, and glTF 2.0's metallic-roughness BRDF.
+//!
+//! # Convention
+//! All directions point away from the surface. [`Bxdf`] works in the local shading frame
+//! (z = shading normal). `eval` returns **f(wo, wi)·cos θ_i** — the "projected" BSDF, i.e. the
+//! reflected radiance per unit incident radiance per steradian. That is exactly what a measured
+//! BTF slice stores (it already includes cos θ_i, DESIGN.md §3), so a BTF material returns its
+//! texel value as it is. `sample` returns the same quantity for the sampled direction with its
+//! solid-angle pdf; the path throughput is multiplied by `f / pdf`.
+
+use crate::frame::Frame;
+use crate::microfacet::{Ggx, reflect};
+use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
+
+/// A sampled incident direction.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    /// The incident direction (toward the light), same space as the query.
+    pub wi: Vec3,
+    /// f(wo, wi)·cos θ_i, as [`Bxdf::eval`] would return it.
+    pub f: Vec3,
+    /// Solid-angle density of `wi`.
+    pub pdf: f32,
+}
+
+/// A reflectance model in its local shading frame (z = normal). See the module docs for what
+/// `eval` returns.
+pub trait Bxdf {
+    /// f(wo, wi)·cos θ_i; zero when either direction is below the horizon.
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3;
+    /// Samples wi for wo from two uniform numbers `u` and a third `uc` for choosing a lobe.
+    fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample>;
+    /// The density `sample` draws wi with.
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+}
+
+/// glTF 2.0 metallic-roughness BRDF (specification appendix B): a Lambertian base under a GGX
+/// dielectric coat (f0 = 0.04, Schlick Fresnel weighting the layers), mixed by `metallic` with a
+/// GGX conductor whose Schlick f0 is the base colour.
+#[derive(Clone, Copy, Debug)]
+pub struct GltfBrdf {
+    /// Linear base colour.
+    pub base_color: Vec3,
+    /// Metalness in [0, 1].
+    pub metallic: f32,
+    /// The GGX lobe (α = roughness²).
+    pub ggx: Ggx,
+}
+
+impl GltfBrdf {
+    /// From glTF parameters (perceptual roughness, so α = roughness²).
+    pub fn new(base_color: Vec3, metallic: f32, roughness: f32) -> GltfBrdf {
+        let r = roughness.clamp(0.0, 1.0);
+        GltfBrdf {
+            base_color: base_color.max(Vec3::ZERO),
+            metallic: metallic.clamp(0.0, 1.0),
+            ggx: Ggx::new(r * r),
+        }
+    }
+
+    /// Probability of sampling the specular lobe for `wo`: its estimated share of the albedo.
+    fn specular_probability(&self, wo: Vec3) -> f32 {
+        let s = (1.0 - wo.z.clamp(0.0, 1.0)).powi(5);
+        let f_dielectric = 0.04 + 0.96 * s;
+        let f_metal = luminance(self.base_color + (Vec3::ONE - self.base_color) * s);
+        let spec = (1.0 - self.metallic) * f_dielectric + self.metallic * f_metal;
+        let diff = (1.0 - self.metallic) * (1.0 - f_dielectric) * luminance(self.base_color);
+        if spec + diff <= 0.0 {
+            0.5
+        } else {
+            (spec / (spec + diff)).clamp(0.05, 0.95)
+        }
+    }
+}
+
+/// Rec. 709 luminance of linear RGB.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+impl Bxdf for GltfBrdf {
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let Some(h) = (wo + wi).try_normalize() else {
+            return Vec3::ZERO;
+        };
+        let vh = wo.dot(h).max(0.0);
+        let s = (1.0 - vh).powi(5);
+        // Specular term D·G / (4 |n·l| |n·v|), times cos θ_i.
+        let spec = self.ggx.d(h) * self.ggx.g(wo, wi) / (4.0 * wo.z);
+        let f_dielectric = 0.04 + 0.96 * s;
+        let dielectric = self.base_color * (FRAC_1_PI * wi.z * (1.0 - f_dielectric))
+            + Vec3::splat(spec * f_dielectric);
+        let f_metal = self.base_color + (Vec3::ONE - self.base_color) * s;
+        let metal = f_metal * spec;
+        dielectric * (1.0 - self.metallic) + metal * self.metallic
+    }
+
+    fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let wi = if uc < self.specular_probability(wo) {
+            let h = self.ggx.sample_visible(wo, u);
+            reflect(wo, h)
+        } else {
+            cosine_hemisphere(u)
+        };
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let pdf = self.pdf(wo, wi);
+        if pdf <= 0.0 || !pdf.is_finite() {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            f: self.eval(wo, wi),
+            pdf,
+        })
+    }
+
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        let Some(h) = (wo + wi).try_normalize() else {
+            return 0.0;
+        };
+        let ps = self.specular_probability(wo);
+        let spec = self.ggx.visible_pdf(wo, h) / (4.0 * wo.dot(h).max(1e-8));
+        ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
+    }
+}
+
+/// Lambertian reflection of a given albedo (used by tests and as a fallback).
+#[derive(Clone, Copy, Debug)]
+pub struct Lambert {
+    /// Hemispherical reflectance.
+    pub albedo: Vec3,
+}
+
+impl Bxdf for Lambert {
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            Vec3::ZERO
+        } else {
+            self.albedo * (FRAC_1_PI * wi.z)
+        }
+    }
+    fn sample(&self, wo: Vec3, u: Vec2, _uc: f32) -> Option<BsdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let wi = cosine_hemisphere(u);
+        let pdf = cosine_hemisphere_pdf(wi.z);
+        (pdf > 0.0).then(|| BsdfSample {
+            wi,
+            f: self.eval(wo, wi),
+            pdf,
+        })
+    }
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z <= 0.0 {
+            0.0
+        } else {
+            cosine_hemisphere_pdf(wi.z)
+        }
+    }
+}
+
+/// The reflectance models a surface can have. Issue 5 adds `Btf(..)` here: a measured BTF
+/// evaluated in the texture frame carried by [`Bsdf::frame`].
+#[derive(Clone, Copy, Debug)]
+pub enum BsdfModel {
+    /// glTF metallic-roughness.
+    Gltf(GltfBrdf),
+    /// Pure Lambertian.
+    Lambert(Lambert),
+}
+
+impl Bxdf for BsdfModel {
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        match self {
+            BsdfModel::Gltf(b) => b.eval(wo, wi),
+            BsdfModel::Lambert(b) => b.eval(wo, wi),
+        }
+    }
+    fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
+        match self {
+            BsdfModel::Gltf(b) => b.sample(wo, u, uc),
+            BsdfModel::Lambert(b) => b.sample(wo, u, uc),
+        }
+    }
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        match self {
+            BsdfModel::Gltf(b) => b.pdf(wo, wi),
+            BsdfModel::Lambert(b) => b.pdf(wo, wi),
+        }
+    }
+}
+
+/// A reflectance model placed on a surface: world-space wrapper around a [`BsdfModel`] with its
+/// shading frame and the geometric normal (oriented toward the viewer) that rules out light
+/// leaking through the surface when shading normals bend.
+#[derive(Clone, Copy, Debug)]
+pub struct Bsdf {
+    /// The shading frame (the texture frame of DESIGN.md §2 with the shading normal as n).
+    pub frame: Frame,
+    /// Geometric normal on the side of `wo`.
+    pub ng: Vec3,
+    /// The model.
+    pub model: BsdfModel,
+}
+
+impl Bsdf {
+    /// f·cos θ_i for world-space directions; zero unless both lie on the viewer's side of the
+    /// geometric normal (this BSDF reflects only).
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wi.dot(self.ng) <= 0.0 || wo.dot(self.ng) <= 0.0 {
+            return Vec3::ZERO;
+        }
+        self.model
+            .eval(self.frame.to_local(wo), self.frame.to_local(wi))
+    }
+
+    /// Samples a world-space incident direction.
+    pub fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
+        let s = self.model.sample(self.frame.to_local(wo), u, uc)?;
+        let wi = self.frame.to_world(s.wi);
+        if wi.dot(self.ng) <= 0.0 {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            f: s.f,
+            pdf: s.pdf,
+        })
+    }
+
+    /// The density [`Self::sample`] draws world-space `wi` with.
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wi.dot(self.ng) <= 0.0 {
+            return 0.0;
+        }
+        self.model
+            .pdf(self.frame.to_local(wo), self.frame.to_local(wi))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampler::Sampler;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// What `sample` reports equals `eval` and `pdf` at the sampled direction.
+        #[test]
+        fn sample_agrees_with_eval_and_pdf(
+            r in 0.05f32..1.0, m in 0.0f32..1.0, c in 0.0f32..1.0,
+            ox in -1.0f32..1.0, oy in -1.0f32..1.0, oz in 0.05f32..1.0, seed in 0u64..1000
+        ) {
+            let b = GltfBrdf::new(Vec3::new(c, 0.5, 1.0 - c), m, r);
+            let wo = Vec3::new(ox, oy, oz).normalize();
+            let mut s = Sampler::new(seed, 0, 0);
+            for _ in 0..8 {
+                if let Some(smp) = b.sample(wo, s.next_2d(), s.next_f32()) {
+                    let f = b.eval(wo, smp.wi);
+                    let p = b.pdf(wo, smp.wi);
+                    prop_assert!((f - smp.f).abs().max_element() <= 1e-4 * f.max_element().max(1.0));
+                    prop_assert!((p - smp.pdf).abs() <= 1e-4 * p.max(1.0));
+                    prop_assert!(smp.wi.z > 0.0 && (smp.wi.length() - 1.0).abs() < 1e-3);
+                }
+            }
+        }
+
+        /// A white conductor reflects at most what arrives (the separable Smith G loses energy,
+        /// never adds it). The dielectric mix of appendix B is not energy-conserving at grazing
+        /// angles (its (1 − F) factor uses the half vector of each wi), so it is not tested here.
+        #[test]
+        fn white_metal_albedo_at_most_one(r in 0.1f32..1.0, oz in 0.1f32..1.0) {
+            let b = GltfBrdf::new(Vec3::ONE, 1.0, r);
+            let wo = Vec3::new((1.0 - oz * oz).sqrt(), 0.0, oz);
+            let mut s = Sampler::new(3, 1, 2);
+            let n = 4000;
+            let mut acc = Vec3::ZERO;
+            for _ in 0..n {
+                if let Some(smp) = b.sample(wo, s.next_2d(), s.next_f32()) {
+                    acc += smp.f / smp.pdf;
+                }
+            }
+            prop_assert!((acc / n as f32).max_element() < 1.05);
+        }
+    }
+
+    #[test]
+    fn lambert_limit_of_rough_dielectric_matches_diffuse_weight() {
+        // Metallic 0: at normal incidence and normal exit, f·cos = c/π·(1−F)·cos + spec.
+        let b = GltfBrdf::new(Vec3::splat(0.5), 0.0, 1.0);
+        let wo = Vec3::Z;
+        let f = b.eval(wo, Vec3::Z);
+        let spec = b.ggx.d(Vec3::Z) * b.ggx.g(wo, wo) / 4.0;
+        let expect = 0.5 * FRAC_1_PI * 0.96 + spec * 0.04;
+        assert!((f.x - expect).abs() < 1e-6, "{f} vs {expect}");
+    }
+}

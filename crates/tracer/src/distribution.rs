@@ -1,0 +1,194 @@
+//! Piecewise-constant distributions: discrete choice by weight (lights by power) and a 2-D
+//! distribution over an image (lat-long environment maps).
+
+use glam::Vec2;
+
+/// A discrete distribution over `n` items proportional to non-negative weights, which doubles as a
+/// piecewise-constant density on [0, 1).
+#[derive(Clone, Debug)]
+pub struct Distribution1D {
+    /// Un-normalised weights.
+    func: Vec<f32>,
+    /// Cumulative distribution, `cdf[0] = 0`, `cdf[n] = 1`.
+    cdf: Vec<f32>,
+    /// Sum of the weights.
+    total: f32,
+}
+
+impl Distribution1D {
+    /// A distribution proportional to `weights`. Negative or non-finite weights count as zero; when
+    /// every weight is zero the distribution is uniform.
+    pub fn new(weights: &[f32]) -> Distribution1D {
+        let func: Vec<f32> = weights
+            .iter()
+            .map(|&w| if w.is_finite() && w > 0.0 { w } else { 0.0 })
+            .collect();
+        let n = func.len();
+        let mut cdf = Vec::with_capacity(n + 1);
+        cdf.push(0.0f32);
+        // Accumulate in f64 so long lists of small weights keep their precision.
+        let mut acc = 0.0f64;
+        for &w in &func {
+            acc += w as f64;
+            cdf.push(acc as f32);
+        }
+        let total = acc as f32;
+        if total > 0.0 {
+            for c in cdf.iter_mut() {
+                *c /= total;
+            }
+        } else {
+            for (i, c) in cdf.iter_mut().enumerate() {
+                *c = i as f32 / n.max(1) as f32;
+            }
+        }
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        Distribution1D { func, cdf, total }
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.func.len()
+    }
+
+    /// True when there is nothing to choose.
+    pub fn is_empty(&self) -> bool {
+        self.func.is_empty()
+    }
+
+    /// Sum of the weights.
+    pub fn total(&self) -> f32 {
+        self.total
+    }
+
+    /// The probability of choosing item `i`.
+    pub fn pmf(&self, i: usize) -> f32 {
+        match (self.cdf.get(i), self.cdf.get(i + 1)) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    }
+
+    /// Chooses an item for `u` in [0, 1); returns (index, probability, `u` re-scaled to [0, 1)
+    /// within the chosen item so it can be reused).
+    pub fn sample_discrete(&self, u: f32) -> (usize, f32, f32) {
+        let n = self.func.len();
+        // Largest i with cdf[i] <= u.
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .saturating_sub(1)
+            .min(n.saturating_sub(1));
+        let p = self.pmf(i);
+        let rest = if p > 0.0 {
+            ((u - self.cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
+        } else {
+            0.0
+        };
+        (i, p, rest)
+    }
+
+    /// Samples the piecewise-constant density on [0, 1): returns (x, density at x, cell index).
+    pub fn sample_continuous(&self, u: f32) -> (f32, f32, usize) {
+        let n = self.func.len().max(1);
+        let (i, p, rest) = self.sample_discrete(u);
+        let x = (i as f32 + rest) / n as f32;
+        (x, p * n as f32, i)
+    }
+
+    /// Density of [`Self::sample_continuous`] at `x` in [0, 1).
+    pub fn density(&self, x: f32) -> f32 {
+        let n = self.func.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let i = ((x * n as f32) as usize).min(n - 1);
+        self.pmf(i) * n as f32
+    }
+}
+
+/// A piecewise-constant density on [0, 1)² over a `width × height` grid of weights (row-major,
+/// row 0 at v = 0).
+#[derive(Clone, Debug)]
+pub struct Distribution2D {
+    rows: Vec<Distribution1D>,
+    marginal: Distribution1D,
+}
+
+impl Distribution2D {
+    /// The distribution proportional to `weights[y * width + x]`.
+    pub fn new(weights: &[f32], width: usize, height: usize) -> Distribution2D {
+        let rows: Vec<Distribution1D> = (0..height)
+            .map(|y| Distribution1D::new(&weights[y * width..(y + 1) * width]))
+            .collect();
+        let marginal = Distribution1D::new(&rows.iter().map(|r| r.total()).collect::<Vec<_>>());
+        Distribution2D { rows, marginal }
+    }
+
+    /// Samples a point in [0, 1)² and returns it with its density.
+    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
+        let (v, pv, row) = self.marginal.sample_continuous(u.y);
+        let (x, pu, _) = self.rows[row].sample_continuous(u.x);
+        (Vec2::new(x, v), pv * pu)
+    }
+
+    /// Density at a point of [0, 1)².
+    pub fn density(&self, p: Vec2) -> f32 {
+        let h = self.rows.len();
+        if h == 0 {
+            return 0.0;
+        }
+        let row = ((p.y * h as f32) as usize).min(h - 1);
+        self.marginal.density(p.y) * self.rows[row].density(p.x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn discrete_sampling_matches_pmf(ws in proptest::collection::vec(0.0f32..10.0, 1..12)) {
+            let d = Distribution1D::new(&ws);
+            let total: f32 = ws.iter().sum();
+            let mut counts = vec![0usize; ws.len()];
+            let n = 4000;
+            for k in 0..n {
+                let (i, p, rest) = d.sample_discrete((k as f32 + 0.5) / n as f32);
+                prop_assert!((0.0..1.0).contains(&rest));
+                prop_assert!(p > 0.0);
+                counts[i] += 1;
+            }
+            for (i, &w) in ws.iter().enumerate() {
+                let expect = if total > 0.0 { w / total } else { 1.0 / ws.len() as f32 };
+                prop_assert!((d.pmf(i) - expect).abs() < 1e-4);
+                // Stratified u: each count is within one of n·pmf.
+                prop_assert!(((counts[i] as f32) - expect * n as f32).abs() <= 1.5);
+            }
+        }
+    }
+
+    #[test]
+    fn two_d_density_integrates_to_one_and_matches_samples() {
+        let (w, h) = (8, 4);
+        let weights: Vec<f32> = (0..w * h).map(|i| ((i * 7) % 5) as f32 + 0.5).collect();
+        let d = Distribution2D::new(&weights, w, h);
+        let mut integral = 0.0;
+        for y in 0..h {
+            for x in 0..w {
+                let p = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                integral += d.density(p) / (w * h) as f32;
+            }
+        }
+        assert!((integral - 1.0).abs() < 1e-4);
+        for k in 0..100 {
+            let u = Vec2::new((k as f32 * 0.618) % 1.0, (k as f32 + 0.5) / 100.0);
+            let (p, pdf) = d.sample(u);
+            assert!((pdf - d.density(p)).abs() < 1e-3 * pdf.max(1.0));
+        }
+    }
+}

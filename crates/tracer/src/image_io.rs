@@ -1,0 +1,182 @@
+//! Reading and writing images: EXR (linear float RGB, exr crate) and PNG (8-bit sRGB, image
+//! crate). Output goes to a temporary file in the destination folder and is then renamed over
+//! the destination, so a crash never leaves a half-written image.
+
+use crate::error::{Result, TracerError};
+use crate::film::Film;
+use crate::texture::linear_to_srgb;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// Output formats, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    /// OpenEXR, linear 32-bit float RGB.
+    Exr,
+    /// PNG, 8-bit sRGB.
+    Png,
+}
+
+impl OutputFormat {
+    /// The format of `path`'s extension (case-insensitive), or an error naming the choices.
+    pub fn from_path(path: &Path) -> Result<OutputFormat> {
+        match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+            Some("exr") => Ok(OutputFormat::Exr),
+            Some("png") => Ok(OutputFormat::Png),
+            _ => Err(TracerError::Output {
+                path: path.to_path_buf(),
+                message: "unknown output format: use a .exr (linear float) or .png (8-bit sRGB) file name".into(),
+            }),
+        }
+    }
+}
+
+/// A temporary path next to `path` (same folder, so the rename is atomic on one file system).
+fn temp_path(path: &Path, tag: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "image".into());
+    let tmp = format!(".{name}.{}.{tag}.tmp", std::process::id());
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
+        _ => PathBuf::from(tmp),
+    }
+}
+
+/// Writes `film` to `path` in the format its extension names, atomically.
+pub fn write_image(film: &Film, path: &Path) -> Result<()> {
+    let format = OutputFormat::from_path(path)?;
+    let tmp = temp_path(
+        path,
+        if format == OutputFormat::Exr {
+            "exr"
+        } else {
+            "png"
+        },
+    );
+    let result = match format {
+        OutputFormat::Exr => write_exr_to(film, &tmp),
+        OutputFormat::Png => write_png_to(film, &tmp),
+    };
+    let result = result.and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|e| TracerError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(|e| match e {
+        TracerError::Output { message, .. } => TracerError::Output {
+            path: path.to_path_buf(),
+            message,
+        },
+        other => other,
+    })
+}
+
+fn write_exr_to(film: &Film, tmp: &Path) -> Result<()> {
+    let w = film.width as usize;
+    exr::prelude::write_rgb_file(tmp, w, film.height as usize, |x, y| {
+        let p = film.pixels[y * w + x];
+        (p.x, p.y, p.z)
+    })
+    .map_err(|e| TracerError::Output {
+        path: tmp.to_path_buf(),
+        message: format!("{e} (check that the folder exists and is writable)"),
+    })
+}
+
+fn write_png_to(film: &Film, tmp: &Path) -> Result<()> {
+    let mut img = image::RgbImage::new(film.width, film.height);
+    for (i, px) in img.pixels_mut().enumerate() {
+        let p = film.pixels[i];
+        let enc = |c: f32| {
+            let c = if c.is_finite() {
+                c.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (linear_to_srgb(c) * 255.0 + 0.5) as u8
+        };
+        *px = image::Rgb([enc(p.x), enc(p.y), enc(p.z)]);
+    }
+    img.save_with_format(tmp, image::ImageFormat::Png)
+        .map_err(|e| TracerError::Output {
+            path: tmp.to_path_buf(),
+            message: format!("{e} (check that the folder exists and is writable)"),
+        })
+}
+
+/// Reads the first RGB(A) layer of an EXR file as linear RGB (row-major, row 0 at the top):
+/// (width, height, texels).
+pub fn read_exr_rgb(path: &Path) -> Result<(usize, usize, Vec<Vec3>)> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| {
+            (
+                res.width(),
+                res.height(),
+                vec![Vec3::ZERO; res.width() * res.height()],
+            )
+        },
+        |(w, _, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = Vec3::new(r, g, b)
+        },
+    )
+    .map_err(|e| TracerError::Image {
+        path: path.to_path_buf(),
+        message: format!("{e} (give an OpenEXR file with R, G and B channels)"),
+    })?;
+    let (w, h, px) = img.layer_data.channel_data.pixels;
+    Ok((w, h, px))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trip_is_exact_and_png_is_srgb() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut film = Film::new(3, 2);
+        for (i, p) in film.pixels.iter_mut().enumerate() {
+            *p = Vec3::new(i as f32 * 0.37, 1.0 / (i as f32 + 1.0), 12.5);
+        }
+        let exr_path = dir.path().join("a.exr");
+        write_image(&film, &exr_path).unwrap();
+        let (w, h, px) = read_exr_rgb(&exr_path).unwrap();
+        assert_eq!((w, h), (3, 2));
+        assert_eq!(px, film.pixels);
+
+        let png_path = dir.path().join("a.png");
+        let mut grey = Film::new(1, 1);
+        grey.pixels[0] = Vec3::splat(crate::texture::srgb_to_linear(128.0 / 255.0));
+        write_image(&grey, &png_path).unwrap();
+        let back = image::open(&png_path).unwrap().to_rgb8();
+        assert_eq!(back.get_pixel(0, 0).0, [128, 128, 128]);
+        // No temporary files left behind.
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+    }
+
+    #[test]
+    fn unknown_extension_and_missing_folder_are_errors() {
+        let film = Film::new(1, 1);
+        assert!(matches!(
+            write_image(&film, Path::new("x.bmp")),
+            Err(TracerError::Output { .. })
+        ));
+        let err = write_image(&film, Path::new("/nonexistent-folder-xyz/a.exr")).unwrap_err();
+        assert!(
+            err.to_string().contains("/nonexistent-folder-xyz/a.exr"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,203 @@
+//! Unidirectional path tracing with next-event estimation and multiple importance sampling.
+//!
+//! At every scattering vertex the estimator adds (a) every punctual light (delta lights: no MIS),
+//! (b) one point on an emissive triangle chosen by power, and (c) one environment direction, the
+//! last two weighted by the power heuristic against BSDF sampling; then it samples the BSDF to
+//! continue the path, and the emitters such a ray hits are weighted by the same heuristic. Russian
+//! roulette starts after three scattering events. `max_depth` counts scattering events: 1 is
+//! direct lighting only, 0 shows emitters and the environment alone.
+
+use crate::accel::Accel;
+use crate::env::Environment;
+use crate::light::AreaLights;
+use crate::sampler::Sampler;
+use crate::sampling::power_heuristic;
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// Scene-wide state the integrator reads (shared by all threads).
+pub struct Integrator<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Its BVH.
+    pub accel: &'a Accel,
+    /// Its emissive triangles.
+    pub area_lights: &'a AreaLights,
+    /// The environment.
+    pub env: &'a Environment,
+    /// Maximum number of scattering events per path.
+    pub max_depth: u32,
+}
+
+/// Per-thread ray counts.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RayCounters {
+    /// Closest-hit rays traced (camera and continuation rays).
+    pub closest: u64,
+    /// Shadow rays traced.
+    pub shadow: u64,
+}
+
+/// Russian roulette begins after this many scattering events.
+const RR_START: u32 = 3;
+
+impl Integrator<'_> {
+    /// Ray offset scale at `p`.
+    #[inline]
+    fn eps(p: Vec3) -> f32 {
+        1e-4 * (1.0 + p.abs().max_element())
+    }
+
+    /// Radiance arriving along the ray (origin `o`, unit direction `d`).
+    pub fn li(
+        &self,
+        mut o: Vec3,
+        mut d: Vec3,
+        sampler: &mut Sampler,
+        counters: &mut RayCounters,
+    ) -> Vec3 {
+        let scene = self.scene;
+        let mut radiance = Vec3::ZERO;
+        let mut beta = Vec3::ONE;
+        // Solid-angle pdf of the BSDF sample that produced the current ray (0 for camera rays).
+        let mut prev_pdf = 0.0f32;
+        let mut depth = 0u32;
+        let env_sampled = !self.env.is_black();
+        loop {
+            counters.closest += 1;
+            let Some(hit) = self.accel.closest(o, d, 0.0, f32::INFINITY) else {
+                let le = self.env.le(d);
+                if le != Vec3::ZERO {
+                    let w = if depth == 0 || !env_sampled {
+                        1.0
+                    } else {
+                        power_heuristic(prev_pdf, self.env.pdf(d))
+                    };
+                    radiance += beta * le * w;
+                }
+                break;
+            };
+            let si = scene.interaction(hit.triangle, hit.bary, hit.t, o, d);
+            let Some(slot) = scene.materials.get(si.material as usize) else {
+                break;
+            };
+            let le = slot.emission(&si, &scene.images);
+            if le != Vec3::ZERO {
+                let w = if depth == 0 {
+                    1.0
+                } else {
+                    let cos_l = si.ng.dot(si.wo).abs();
+                    let pdf_l = self.area_lights.pdf_area(scene, hit.triangle) * hit.t * hit.t
+                        / cos_l.max(1e-8);
+                    power_heuristic(prev_pdf, pdf_l)
+                };
+                radiance += beta * le * w;
+            }
+            if depth >= self.max_depth {
+                break;
+            }
+            let bsdf = slot.material.bsdf(&si, &scene.images);
+            let wo = si.wo;
+            let eps = Self::eps(si.p);
+
+            // (a) Punctual lights.
+            for light in &scene.lights {
+                let Some(ls) = light.sample_li(si.p) else {
+                    continue;
+                };
+                let f = bsdf.eval(wo, ls.wi);
+                if f == Vec3::ZERO {
+                    continue;
+                }
+                let origin = si.spawn_origin(ls.wi);
+                let tmax = if ls.distance.is_finite() {
+                    ls.distance * (1.0 - 1e-4) - eps
+                } else {
+                    f32::INFINITY
+                };
+                counters.shadow += 1;
+                if !self.accel.occluded(origin, ls.wi, 0.0, tmax) {
+                    radiance += beta * f * ls.li;
+                }
+            }
+
+            // (b) Emissive triangles.
+            let u_pick = sampler.next_f32();
+            let u_tri = sampler.next_2d();
+            if let Some(a) = self.area_lights.sample(scene, u_pick, u_tri) {
+                let to = a.p - si.p;
+                let dist2 = to.length_squared();
+                if dist2 > 0.0 {
+                    let dist = dist2.sqrt();
+                    let wi = to / dist;
+                    let cos_front = a.n.dot(-wi);
+                    let light_slot =
+                        &scene.materials[scene.triangles[a.triangle as usize].material as usize];
+                    let visible_side = cos_front > 0.0 || light_slot.double_sided;
+                    let cos_l = cos_front.abs();
+                    if visible_side && cos_l > 1e-8 {
+                        let f = bsdf.eval(wo, wi);
+                        if f != Vec3::ZERO {
+                            let le = light_slot.material.emission_at(&a.uv, &scene.images);
+                            let pdf_l = a.pdf_area * dist2 / cos_l;
+                            let origin = si.spawn_origin(wi);
+                            let tmax = dist * (1.0 - 1e-4) - 2.0 * eps;
+                            counters.shadow += 1;
+                            if le != Vec3::ZERO
+                                && pdf_l > 0.0
+                                && !self.accel.occluded(origin, wi, 0.0, tmax)
+                            {
+                                let w = power_heuristic(pdf_l, bsdf.pdf(wo, wi));
+                                radiance += beta * f * le * (w / pdf_l);
+                            }
+                        }
+                    }
+                }
+            }
+
+            // (c) Environment.
+            let u_env = sampler.next_2d();
+            if env_sampled && let Some(es) = self.env.sample(u_env) {
+                let f = bsdf.eval(wo, es.wi);
+                if f != Vec3::ZERO && es.le != Vec3::ZERO {
+                    counters.shadow += 1;
+                    if !self
+                        .accel
+                        .occluded(si.spawn_origin(es.wi), es.wi, 0.0, f32::INFINITY)
+                    {
+                        let w = power_heuristic(es.pdf, bsdf.pdf(wo, es.wi));
+                        radiance += beta * f * es.le * (w / es.pdf);
+                    }
+                }
+            }
+
+            // Continue the path by sampling the BSDF.
+            let u_bsdf = sampler.next_2d();
+            let u_lobe = sampler.next_f32();
+            let u_rr = sampler.next_f32();
+            let Some(bs) = bsdf.sample(wo, u_bsdf, u_lobe) else {
+                break;
+            };
+            beta *= bs.f / bs.pdf;
+            prev_pdf = bs.pdf;
+            depth += 1;
+            if depth >= RR_START {
+                let q = beta.max_element().min(0.95);
+                if q <= 0.0 || u_rr >= q {
+                    break;
+                }
+                beta /= q;
+            }
+            if beta == Vec3::ZERO || !beta.is_finite() {
+                break;
+            }
+            o = si.spawn_origin(bs.wi);
+            d = bs.wi;
+        }
+        if radiance.is_finite() {
+            radiance
+        } else {
+            Vec3::ZERO
+        }
+    }
+}

@@ -1,0 +1,685 @@
+//! glTF 2.0 loading (`.gltf` with external or data-URI buffers, `.glb`) into a flat world-space
+//! [`Scene`].
+//!
+//! The whole node hierarchy of the default scene is walked with matrix or TRS transforms;
+//! positions go through the world matrix, normals through its inverse transpose, tangents through
+//! the matrix (handedness flipped with the winding when the determinant is negative). Triangle
+//! lists, strips and fans are loaded; points and lines are skipped with a warning. Missing normals
+//! give flat shading (glTF asks for flat normals). A normal-mapped primitive without TANGENT gets
+//! per-vertex tangents accumulated from its triangles' dP/du (not MikkTSpace; see the warning).
+
+use crate::camera::{CameraDesc, Projection};
+use crate::error::{Result, TracerError};
+use crate::light::PunctualLight;
+use crate::material::{Material, MaterialSlot, PbrMaterial};
+use crate::scene::{MeshData, Scene, SceneBuilder, triangle_geometry};
+use crate::texture::{Image, Texels, TextureRef, TextureTransform, Wrap};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
+use gltf::mesh::Mode;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Extensions this loader implements; a file that *requires* any other one is refused.
+pub const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_texture_transform",
+];
+
+/// Loads a `.gltf` or `.glb` file.
+pub fn load_gltf(path: &Path) -> Result<Scene> {
+    let bytes = std::fs::read(path).map_err(|e| TracerError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let gltf_err = |message: String| TracerError::Gltf {
+        path: path.to_path_buf(),
+        message,
+    };
+    let check_required = |doc: &gltf::Document| -> Result<()> {
+        for ext in doc.extensions_required() {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
+                return Err(TracerError::UnsupportedExtension {
+                    path: path.to_path_buf(),
+                    extension: ext.to_string(),
+                    supported: SUPPORTED_EXTENSIONS.join(", "),
+                });
+            }
+        }
+        Ok(())
+    };
+    let gltf = match gltf::Gltf::from_slice(&bytes) {
+        Ok(g) => g,
+        Err(e) => {
+            // The gltf crate fails validation on unknown required extensions without saying which
+            // one in a useful way: re-parse leniently to name it.
+            if let Ok(g) = gltf::Gltf::from_slice_without_validation(&bytes) {
+                check_required(&g.document)?;
+            }
+            return Err(gltf_err(e.to_string()));
+        }
+    };
+    check_required(&gltf.document)?;
+    let base = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| ".".into());
+    let doc = gltf.document;
+    let buffers = gltf::import_buffers(&doc, Some(&base), gltf.blob).map_err(|e| {
+        gltf_err(format!(
+            "cannot load buffers: {e} (check that the .bin files are next to it)"
+        ))
+    })?;
+    let images = load_images(&doc, &base, &buffers, path)?;
+
+    let mut b = SceneBuilder::new(path);
+    for img in images {
+        b.add_image(img);
+    }
+    let materials: Vec<MaterialSlot> = doc.materials().map(convert_material).collect();
+    for m in materials {
+        b.add_material(m);
+    }
+    // The glTF default material, for primitives without one.
+    let default_material = b.add_material(MaterialSlot {
+        name: None,
+        double_sided: false,
+        material: Material::Pbr(PbrMaterial::default()),
+    });
+
+    let scene = doc
+        .default_scene()
+        .or_else(|| doc.scenes().next())
+        .ok_or_else(|| TracerError::Scene {
+            path: path.to_path_buf(),
+            message: "the file has no scene to render; add a scene with nodes".into(),
+        })?;
+    let mut ctx = LoadCtx {
+        buffers: &buffers,
+        builder: b,
+        default_material,
+        doc: &doc,
+    };
+    for node in scene.nodes() {
+        ctx.visit(&node, Mat4::IDENTITY, 0);
+    }
+    let mut scene = ctx.builder.build();
+    if doc.animations().next().is_some() {
+        scene
+            .warnings
+            .push("animations are ignored (the scene is rendered in its rest pose)".into());
+    }
+    if doc.skins().next().is_some() {
+        scene
+            .warnings
+            .push("skins are ignored (meshes are rendered unskinned)".into());
+    }
+    for m in doc.materials() {
+        if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
+            scene.warnings.push(format!(
+                "material {}: alpha mode {:?} is rendered opaque",
+                m.name().unwrap_or("unnamed"),
+                m.alpha_mode()
+            ));
+        }
+    }
+    Ok(scene)
+}
+
+/// Decodes every image of the document in parallel.
+fn load_images(
+    doc: &gltf::Document,
+    base: &Path,
+    buffers: &[gltf::buffer::Data],
+    path: &Path,
+) -> Result<Vec<Image>> {
+    let sources: Vec<gltf::Image> = doc.images().collect();
+    sources
+        .par_iter()
+        .map(|img| {
+            let data =
+                gltf::image::Data::from_source(img.source(), Some(base), buffers).map_err(|e| {
+                    TracerError::Image {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "image {} ({}): {e} (only PNG and JPEG textures are supported)",
+                            img.index(),
+                            img.name().unwrap_or("unnamed")
+                        ),
+                    }
+                })?;
+            convert_image(data).ok_or_else(|| TracerError::Image {
+                path: path.to_path_buf(),
+                message: format!("image {}: pixel data does not match its size", img.index()),
+            })
+        })
+        .collect()
+}
+
+fn convert_image(d: gltf::image::Data) -> Option<Image> {
+    use gltf::image::Format as F;
+    let n = d.width as usize * d.height as usize;
+    let texels = match d.format {
+        F::R8 | F::R8G8 | F::R8G8B8 | F::R8G8B8A8 => {
+            let c = match d.format {
+                F::R8 => 1,
+                F::R8G8 => 2,
+                F::R8G8B8 => 3,
+                _ => 4,
+            };
+            if d.pixels.len() < n * c {
+                return None;
+            }
+            Texels::Rgba8(
+                d.pixels
+                    .chunks_exact(c)
+                    .take(n)
+                    .map(|p| match c {
+                        1 => [p[0], p[0], p[0], 255],
+                        2 => [p[0], p[0], p[0], p[1]],
+                        3 => [p[0], p[1], p[2], 255],
+                        _ => [p[0], p[1], p[2], p[3]],
+                    })
+                    .collect(),
+            )
+        }
+        F::R16 | F::R16G16 | F::R16G16B16 | F::R16G16B16A16 => {
+            let c = match d.format {
+                F::R16 => 1,
+                F::R16G16 => 2,
+                F::R16G16B16 => 3,
+                _ => 4,
+            };
+            if d.pixels.len() < n * c * 2 {
+                return None;
+            }
+            let v: Vec<f32> = d
+                .pixels
+                .chunks_exact(2)
+                .map(|b| u16::from_ne_bytes([b[0], b[1]]) as f32 / 65535.0)
+                .collect();
+            Texels::RgbaF32(v.chunks_exact(c).take(n).map(expand).collect())
+        }
+        F::R32G32B32FLOAT | F::R32G32B32A32FLOAT => {
+            let c = if d.format == F::R32G32B32FLOAT { 3 } else { 4 };
+            if d.pixels.len() < n * c * 4 {
+                return None;
+            }
+            let v: Vec<f32> = d
+                .pixels
+                .chunks_exact(4)
+                .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            Texels::RgbaF32(v.chunks_exact(c).take(n).map(expand).collect())
+        }
+    };
+    Some(Image {
+        width: d.width,
+        height: d.height,
+        texels,
+    })
+}
+
+fn expand(p: &[f32]) -> [f32; 4] {
+    match p.len() {
+        1 => [p[0], p[0], p[0], 1.0],
+        2 => [p[0], p[0], p[0], p[1]],
+        3 => [p[0], p[1], p[2], 1.0],
+        _ => [p[0], p[1], p[2], p[3]],
+    }
+}
+
+fn wrap(m: gltf::texture::WrappingMode) -> Wrap {
+    match m {
+        gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+    }
+}
+
+/// KHR_texture_transform from the raw extension JSON (the crate exposes it on `Info` but not on
+/// normal textures), with the texCoord override it may carry.
+fn texture_transform(ext: Option<&serde_json::Value>) -> (Option<TextureTransform>, Option<u32>) {
+    let Some(v) = ext else { return (None, None) };
+    let pair = |key: &str, default: Vec2| {
+        v.get(key)
+            .and_then(|a| a.as_array())
+            .and_then(|a| {
+                Some(Vec2::new(
+                    a.first()?.as_f64()? as f32,
+                    a.get(1)?.as_f64()? as f32,
+                ))
+            })
+            .unwrap_or(default)
+    };
+    let t = TextureTransform {
+        offset: pair("offset", Vec2::ZERO),
+        rotation: v.get("rotation").and_then(|r| r.as_f64()).unwrap_or(0.0) as f32,
+        scale: pair("scale", Vec2::ONE),
+    };
+    let tex_coord = v.get("texCoord").and_then(|t| t.as_u64()).map(|t| t as u32);
+    (Some(t), tex_coord)
+}
+
+fn texture_ref(
+    texture: gltf::Texture,
+    tex_coord: u32,
+    ext: Option<&serde_json::Value>,
+    srgb: bool,
+) -> Option<TextureRef> {
+    let sampler = texture.sampler();
+    let (transform, tc) = texture_transform(ext);
+    let image = texture.source().index() as u32;
+    Some(TextureRef {
+        image,
+        wrap: [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+        tex_coord: tc.unwrap_or(tex_coord),
+        transform,
+        srgb,
+        bilinear: !matches!(
+            sampler.mag_filter(),
+            Some(gltf::texture::MagFilter::Nearest)
+        ),
+    })
+}
+
+fn info_ref(info: gltf::texture::Info, srgb: bool) -> Option<TextureRef> {
+    let ext = info.extension_value("KHR_texture_transform").cloned();
+    texture_ref(info.texture(), info.tex_coord(), ext.as_ref(), srgb)
+}
+
+fn convert_material(m: gltf::Material) -> MaterialSlot {
+    let pbr = m.pbr_metallic_roughness();
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    let normal_texture = m.normal_texture().and_then(|n| {
+        let ext = n.extension_value("KHR_texture_transform").cloned();
+        texture_ref(n.texture(), n.tex_coord(), ext.as_ref(), false).map(|t| (t, n.scale()))
+    });
+    let material = PbrMaterial {
+        base_color: Vec4::from_array(pbr.base_color_factor()),
+        base_color_texture: pbr.base_color_texture().and_then(|i| info_ref(i, true)),
+        metallic: pbr.metallic_factor(),
+        roughness: pbr.roughness_factor(),
+        metallic_roughness_texture: pbr
+            .metallic_roughness_texture()
+            .and_then(|i| info_ref(i, false)),
+        normal_texture,
+        emissive: Vec3::from_array(m.emissive_factor()) * strength,
+        emissive_texture: m.emissive_texture().and_then(|i| info_ref(i, true)),
+    };
+    MaterialSlot {
+        name: m.name().map(str::to_string),
+        double_sided: m.double_sided(),
+        material: Material::Pbr(material),
+    }
+}
+
+struct LoadCtx<'a> {
+    buffers: &'a [gltf::buffer::Data],
+    builder: SceneBuilder,
+    default_material: u32,
+    doc: &'a gltf::Document,
+}
+
+/// Node hierarchies deeper than this are cyclic or broken.
+const MAX_DEPTH: usize = 256;
+
+impl LoadCtx<'_> {
+    fn visit(&mut self, node: &gltf::Node, parent: Mat4, depth: usize) {
+        if depth > MAX_DEPTH {
+            self.builder.warn(format!(
+                "node {}: hierarchy deeper than {MAX_DEPTH}; subtree skipped",
+                node.index()
+            ));
+            return;
+        }
+        let local = match node.transform() {
+            gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
+            gltf::scene::Transform::Decomposed {
+                translation,
+                rotation,
+                scale,
+            } => Mat4::from_scale_rotation_translation(
+                Vec3::from_array(scale),
+                Quat::from_array(rotation).normalize(),
+                Vec3::from_array(translation),
+            ),
+        };
+        let world = parent * local;
+        if let Some(mesh) = node.mesh() {
+            for prim in mesh.primitives() {
+                self.add_primitive(&mesh, &prim, world);
+            }
+        }
+        if let Some(cam) = node.camera() {
+            let projection = match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => Projection::Perspective {
+                    yfov: p.yfov(),
+                    aspect_ratio: p.aspect_ratio(),
+                },
+                gltf::camera::Projection::Orthographic(o) => Projection::Orthographic {
+                    xmag: o.xmag(),
+                    ymag: o.ymag(),
+                },
+            };
+            let name = cam.name().or(node.name()).map(str::to_string);
+            self.builder.add_camera(CameraDesc {
+                name,
+                projection,
+                to_world: world,
+            });
+        }
+        if let Some(light) = node.light() {
+            let position = world.w_axis.truncate();
+            let direction = (-world.z_axis.truncate()).normalize_or(Vec3::NEG_Z);
+            let power = Vec3::from_array(light.color()) * light.intensity();
+            let l = match light.kind() {
+                gltf::khr_lights_punctual::Kind::Point => PunctualLight::Point {
+                    position,
+                    intensity: power,
+                },
+                gltf::khr_lights_punctual::Kind::Directional => PunctualLight::Directional {
+                    direction,
+                    irradiance: power,
+                },
+                gltf::khr_lights_punctual::Kind::Spot {
+                    inner_cone_angle,
+                    outer_cone_angle,
+                } => PunctualLight::Spot {
+                    position,
+                    direction,
+                    intensity: power,
+                    cos_inner: inner_cone_angle.cos(),
+                    cos_outer: outer_cone_angle.cos(),
+                },
+            };
+            self.builder.add_light(l);
+        }
+        for child in node.children() {
+            self.visit(&child, world, depth + 1);
+        }
+    }
+
+    fn add_primitive(&mut self, mesh: &gltf::Mesh, prim: &gltf::Primitive, world: Mat4) {
+        let mesh_name = mesh
+            .name()
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("#{}", mesh.index()));
+        let mode = prim.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            self.builder.warn(format!(
+                "mesh {mesh_name}: primitive of mode {mode:?} skipped (only triangles render)"
+            ));
+            return;
+        }
+        let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+        let Some(positions) = reader.read_positions() else {
+            self.builder.warn(format!(
+                "mesh {mesh_name}: primitive without POSITION skipped"
+            ));
+            return;
+        };
+        let positions: Vec<Vec3> = positions.map(Vec3::from_array).collect();
+        let n = positions.len();
+        let flat: Vec<u32> = match reader.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..n as u32).collect(),
+        };
+        let mut tris: Vec<[u32; 3]> = match mode {
+            Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            Mode::TriangleStrip => (2..flat.len())
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [flat[i - 2], flat[i - 1], flat[i]]
+                    } else {
+                        [flat[i - 1], flat[i - 2], flat[i]]
+                    }
+                })
+                .collect(),
+            _ => (2..flat.len())
+                .map(|i| [flat[0], flat[i - 1], flat[i]])
+                .collect(),
+        };
+        let m3 = Mat3::from_mat4(world);
+        let det = m3.determinant();
+        let normal_m = if det.abs() > 1e-30 {
+            m3.inverse().transpose()
+        } else {
+            m3
+        };
+        if det < 0.0 {
+            // A mirroring transform turns counter-clockwise into clockwise: restore the front face.
+            for t in tris.iter_mut() {
+                t.swap(1, 2);
+            }
+        }
+        let world_p: Vec<Vec3> = positions
+            .iter()
+            .map(|&p| world.transform_point3(p))
+            .collect();
+        let normals: Vec<Vec3> = reader
+            .read_normals()
+            .map(|it| {
+                it.map(|v| (normal_m * Vec3::from_array(v)).normalize_or_zero())
+                    .collect()
+            })
+            .unwrap_or_default();
+        let uv0: Vec<Vec2> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().map(Vec2::from_array).collect())
+            .unwrap_or_default();
+        let uv1: Vec<Vec2> = reader
+            .read_tex_coords(1)
+            .map(|t| t.into_f32().map(Vec2::from_array).collect())
+            .unwrap_or_default();
+        let hand = if det < 0.0 { -1.0 } else { 1.0 };
+        let mut tangents: Vec<Vec4> = reader
+            .read_tangents()
+            .map(|it| {
+                it.map(|t| {
+                    let xyz = (m3 * Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
+                    xyz.extend(if t[3] < 0.0 { -hand } else { hand })
+                })
+                .collect()
+            })
+            .unwrap_or_default();
+
+        let material = prim
+            .material()
+            .index()
+            .map(|i| i as u32)
+            .unwrap_or(self.default_material);
+        let normal_mapped = prim.material().normal_texture();
+        if tangents.is_empty()
+            && let Some(nt) = normal_mapped
+        {
+            let set = nt.tex_coord();
+            let uvs = if set == 0 { &uv0 } else { &uv1 };
+            if uvs.len() == n && normals.len() == n {
+                tangents = generate_tangents(&world_p, &normals, uvs, &tris);
+                self.builder.warn(format!(
+                    "mesh {mesh_name}: normal map without TANGENT; tangents generated from UV derivatives \
+                     (not MikkTSpace, so baked normal maps may shade slightly differently)"
+                ));
+            }
+        }
+        let _ = self.doc;
+        let data = MeshData {
+            positions: world_p,
+            normals,
+            uv0,
+            uv1,
+            tangents,
+            indices: tris,
+        };
+        self.builder.add_mesh(&data, material);
+    }
+}
+
+/// Per-vertex tangents: the area-weighted sum of adjacent triangles' dP/du made orthogonal to the
+/// vertex normal, with handedness w chosen so that (n × t)·w points toward *decreasing* v (glTF's
+/// bitangent convention).
+fn generate_tangents(p: &[Vec3], n: &[Vec3], uv: &[Vec2], tris: &[[u32; 3]]) -> Vec<Vec4> {
+    let mut tu = vec![Vec3::ZERO; p.len()];
+    let mut tv = vec![Vec3::ZERO; p.len()];
+    for t in tris {
+        if t.iter().any(|&i| i as usize >= p.len()) {
+            continue;
+        }
+        let pp = t.map(|i| p[i as usize]);
+        let uu = t.map(|i| uv[i as usize]);
+        let (_, area, dpdu, dpdv, degenerate) = triangle_geometry(pp, Some(uu));
+        if degenerate {
+            continue;
+        }
+        for &i in t {
+            tu[i as usize] += dpdu.normalize_or_zero() * area;
+            tv[i as usize] += dpdv.normalize_or_zero() * area;
+        }
+    }
+    (0..p.len())
+        .map(|i| {
+            let ni = n[i];
+            let t = (tu[i] - ni * ni.dot(tu[i]))
+                .try_normalize()
+                .unwrap_or_else(|| crate::frame::Frame::from_normal(ni).t);
+            let w = if ni.cross(t).dot(-tv[i]) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            t.extend(w)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn required_unsupported_extension_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("draco.gltf");
+        std::fs::write(
+            &path,
+            r#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_draco_mesh_compression"],
+               "extensionsRequired":["KHR_draco_mesh_compression"],"scenes":[{"nodes":[]}],"scene":0}"#,
+        )
+        .unwrap();
+        let err = load_gltf(&path).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            matches!(err, TracerError::UnsupportedExtension { .. }),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("KHR_draco_mesh_compression") && msg.contains("draco.gltf"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn missing_file_and_garbage_are_errors_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("nope.gltf");
+        assert!(
+            load_gltf(&missing)
+                .unwrap_err()
+                .to_string()
+                .contains("nope.gltf")
+        );
+        let bad = dir.path().join("bad.glb");
+        std::fs::write(&bad, b"glTF\x02\x00\x00\x00garbage").unwrap();
+        let err = load_gltf(&bad).unwrap_err();
+        assert!(
+            matches!(err, TracerError::Gltf { .. }) && err.to_string().contains("bad.glb"),
+            "{err}"
+        );
+    }
+
+    /// A data-URI triangle under a node with a mirroring scale: the winding flips back, normals
+    /// follow the inverse transpose, and the light and camera take the node transforms.
+    #[test]
+    fn embedded_buffer_mirrored_node_light_and_camera() {
+        // Positions (0,0,0), (1,0,0), (0,1,0) as little-endian f32; normals all +Z.
+        let mut bin = Vec::new();
+        for v in [
+            0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+            1.0,
+        ] {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+        let b64 = base64_encode(&bin);
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},
+            "extensionsUsed":["KHR_lights_punctual"],
+            "extensions":{{"KHR_lights_punctual":{{"lights":[{{"type":"point","intensity":5.0,"color":[1,0.5,0.25]}}]}}}},
+            "buffers":[{{"byteLength":72,"uri":"data:application/octet-stream;base64,{b64}"}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":36}}],
+            "accessors":[
+              {{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+              {{"bufferView":1,"componentType":5126,"count":3,"type":"VEC3"}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1}}}}]}}],
+            "cameras":[{{"type":"perspective","name":"cam","perspective":{{"yfov":0.5,"znear":0.1}}}}],
+            "nodes":[
+              {{"mesh":0,"scale":[-2,1,1],"children":[1,2]}},
+              {{"light":0,"extensions":{{"KHR_lights_punctual":{{"light":0}}}},"translation":[0,3,0]}},
+              {{"camera":0,"translation":[0,0,4]}}],
+            "scenes":[{{"nodes":[0]}}],"scene":0}}"#
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tri.gltf");
+        std::fs::write(&path, json).unwrap();
+        let scene = load_gltf(&path).unwrap();
+        assert_eq!(scene.triangles.len(), 1);
+        let t = scene.triangles[0];
+        // Mirrored in x: the geometric normal must still agree with the (transformed) normals, +Z.
+        assert!((t.ng - Vec3::Z).length() < 1e-6, "{}", t.ng);
+        for &i in &t.v {
+            assert!((scene.vertices[i as usize].n - Vec3::Z).length() < 1e-6);
+        }
+        let xs: Vec<f32> =
+            t.v.iter()
+                .map(|&i| scene.vertices[i as usize].p.x)
+                .collect();
+        assert!(xs.contains(&-2.0));
+        // The light's node inherits the mirror; position (0,3,0) is unaffected by it.
+        match scene.lights[0] {
+            PunctualLight::Point {
+                position,
+                intensity,
+            } => {
+                assert!((position - Vec3::new(0.0, 3.0, 0.0)).length() < 1e-6);
+                assert_eq!(intensity, Vec3::new(5.0, 2.5, 1.25));
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(scene.cameras.len(), 1);
+        assert_eq!(scene.cameras[0].name.as_deref(), Some("cam"));
+        assert!(
+            (scene.cameras[0].to_world.w_axis.truncate() - Vec3::new(0.0, 0.0, 4.0)).length()
+                < 1e-6
+        );
+    }
+
+    fn base64_encode(data: &[u8]) -> String {
+        const T: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::new();
+        for c in data.chunks(3) {
+            let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+            let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+            for k in 0..4 {
+                if k <= c.len() {
+                    out.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
+                } else {
+                    out.push('=');
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,186 @@
+//! Materials: what a surface point reflects and emits.
+//!
+//! [`Material`] is an enum so the hot path dispatches without virtual calls. Issue 5 adds a
+//! `Btf(..)` variant next to [`Material::Pbr`]: it will turn a [`SurfaceInteraction`] (UV, texture
+//! frame from dP/du, dP/dv or TANGENT, shading normal) into a [`BsdfModel`] evaluated in that
+//! frame.
+
+use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert};
+use crate::frame::Frame;
+use crate::interaction::SurfaceInteraction;
+use crate::texture::{Image, TextureRef};
+use glam::{Vec3, Vec4};
+
+/// glTF 2.0 metallic-roughness material.
+#[derive(Clone, Debug)]
+pub struct PbrMaterial {
+    /// Linear base colour factor (RGBA).
+    pub base_color: Vec4,
+    /// Base colour texture (sRGB).
+    pub base_color_texture: Option<TextureRef>,
+    /// Metalness factor.
+    pub metallic: f32,
+    /// Perceptual roughness factor.
+    pub roughness: f32,
+    /// Metallic (blue) and roughness (green) texture, linear.
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// Tangent-space normal map, linear, with its `scale`.
+    pub normal_texture: Option<(TextureRef, f32)>,
+    /// Emissive factor times KHR_materials_emissive_strength (linear radiance, W/(m²·sr)).
+    pub emissive: Vec3,
+    /// Emissive texture (sRGB), multiplied with `emissive`.
+    pub emissive_texture: Option<TextureRef>,
+}
+
+impl Default for PbrMaterial {
+    /// The glTF default material: white, metallic 1, roughness 1 (the specification's defaults).
+    fn default() -> Self {
+        PbrMaterial {
+            base_color: Vec4::ONE,
+            base_color_texture: None,
+            metallic: 1.0,
+            roughness: 1.0,
+            metallic_roughness_texture: None,
+            normal_texture: None,
+            emissive: Vec3::ZERO,
+            emissive_texture: None,
+        }
+    }
+}
+
+impl PbrMaterial {
+    /// A plain diffuse (metallic 0, roughness 1) material of the given linear colour.
+    pub fn diffuse(color: Vec3) -> PbrMaterial {
+        PbrMaterial {
+            base_color: color.extend(1.0),
+            metallic: 0.0,
+            ..PbrMaterial::default()
+        }
+    }
+}
+
+/// The reflectance model of a material slot.
+#[derive(Clone, Debug)]
+pub enum Material {
+    /// glTF metallic-roughness.
+    Pbr(PbrMaterial),
+    /// Ideal Lambertian reflector with a constant albedo and optional emission (test scenes,
+    /// comparison with other renderers).
+    Lambert {
+        /// Hemispherical reflectance.
+        albedo: Vec3,
+        /// Emitted radiance.
+        emission: Vec3,
+    },
+    // Btf(BtfMaterial) — issue 5.
+}
+
+/// A material as the scene holds it: the model plus glTF's per-material flags.
+#[derive(Clone, Debug)]
+pub struct MaterialSlot {
+    /// glTF material name (what `--btf NAME=DIR` matches).
+    pub name: Option<String>,
+    /// glTF `doubleSided`: emission leaves both faces.
+    pub double_sided: bool,
+    /// The model.
+    pub material: Material,
+}
+
+impl MaterialSlot {
+    /// Emitted radiance at the interaction toward `si.wo` (front faces only unless double-sided).
+    pub fn emission(&self, si: &SurfaceInteraction, images: &[Image]) -> Vec3 {
+        if si.back_face && !self.double_sided {
+            return Vec3::ZERO;
+        }
+        self.material.emission(si, images)
+    }
+
+    /// The upper bound of emitted radiance used to weight light sampling (texture mean included).
+    pub fn emission_scale(&self, images: &[Image]) -> Vec3 {
+        match &self.material {
+            Material::Pbr(m) => {
+                let t = m
+                    .emissive_texture
+                    .and_then(|t| images.get(t.image as usize).map(|img| img.mean_rgb(t.srgb)))
+                    .unwrap_or(Vec3::ONE);
+                m.emissive * t
+            }
+            Material::Lambert { emission, .. } => *emission,
+        }
+    }
+}
+
+impl Material {
+    /// Emitted radiance at the interaction (ignoring sidedness).
+    pub fn emission(&self, si: &SurfaceInteraction, images: &[Image]) -> Vec3 {
+        self.emission_at(&si.uv, images)
+    }
+
+    /// Emitted radiance at a point with the given UV sets (ignoring sidedness).
+    pub fn emission_at(&self, uv: &[glam::Vec2; 2], images: &[Image]) -> Vec3 {
+        match self {
+            Material::Pbr(m) => {
+                if m.emissive == Vec3::ZERO {
+                    return Vec3::ZERO;
+                }
+                let t = m
+                    .emissive_texture
+                    .map(|t| t.sample(images, uv).truncate())
+                    .unwrap_or(Vec3::ONE);
+                m.emissive * t
+            }
+            Material::Lambert { emission, .. } => *emission,
+        }
+    }
+
+    /// The BSDF at the interaction: textures looked up, normal map applied to the shading frame.
+    pub fn bsdf(&self, si: &SurfaceInteraction, images: &[Image]) -> Bsdf {
+        match self {
+            Material::Pbr(m) => {
+                let mut base = m.base_color;
+                if let Some(t) = &m.base_color_texture {
+                    base *= t.sample(images, &si.uv);
+                }
+                let (mut metallic, mut roughness) = (m.metallic, m.roughness);
+                if let Some(t) = &m.metallic_roughness_texture {
+                    let s = t.sample(images, &si.uv);
+                    roughness *= s.y;
+                    metallic *= s.z;
+                }
+                let frame = match &m.normal_texture {
+                    Some((t, scale)) => {
+                        perturb_frame(si, t.sample(images, &si.uv).truncate(), *scale)
+                    }
+                    None => si.frame,
+                };
+                Bsdf {
+                    frame,
+                    ng: si.ng,
+                    model: BsdfModel::Gltf(GltfBrdf::new(base.truncate(), metallic, roughness)),
+                }
+            }
+            Material::Lambert { albedo, .. } => Bsdf {
+                frame: si.frame,
+                ng: si.ng,
+                model: BsdfModel::Lambert(Lambert { albedo: *albedo }),
+            },
+        }
+    }
+}
+
+/// Applies a tangent-space normal-map texel (RGB in [0, 1]) to the interaction's frame.
+///
+/// glTF normal maps are in the frame (T, B_gltf, N) where B_gltf = (N × T)·w points toward
+/// *decreasing* v; our texture frame's second axis t_v points toward increasing v (DESIGN.md §2), so
+/// B_gltf = −t_v.
+fn perturb_frame(si: &SurfaceInteraction, texel: Vec3, scale: f32) -> Frame {
+    let f = si.frame;
+    let c = texel * 2.0 - Vec3::ONE;
+    let local = Vec3::new(c.x * scale, c.y * scale, c.z);
+    let n = (f.t * local.x - f.b * local.y + f.n * local.z)
+        .try_normalize()
+        .unwrap_or(f.n);
+    // Keep the perturbed normal on the viewer's side of the surface.
+    let n = if n.dot(si.ng) <= 0.0 { f.n } else { n };
+    Frame::from_tangents(n, f.t, f.b).unwrap_or_else(|| Frame::from_normal(n))
+}

@@ -1,0 +1,99 @@
+//! Deterministic per-sample random numbers.
+//!
+//! Each camera sample owns a PCG32 stream whose state is a hash of (seed, pixel index, sample
+//! index), so the numbers a sample sees never depend on which thread renders it or in what order:
+//! `--threads 1` and `--threads 2` give bit-identical images.
+
+use glam::Vec2;
+
+/// SplitMix64 finaliser: a strong 64-bit mixing function.
+#[inline]
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A PCG32 (XSH-RR) generator seeded from (seed, pixel, sample).
+#[derive(Clone, Debug)]
+pub struct Sampler {
+    state: u64,
+    inc: u64,
+}
+
+const PCG_MULT: u64 = 6_364_136_223_846_793_005;
+
+impl Sampler {
+    /// The stream of sample `sample` of pixel `pixel` (row-major index) for a render seed.
+    pub fn new(seed: u64, pixel: u64, sample: u64) -> Self {
+        let a = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
+        let b = mix64(a ^ pixel.wrapping_mul(0xd1b5_4a32_d192_ed03));
+        let c = mix64(b ^ sample.wrapping_mul(0x8cb9_2ba7_2f3d_8dd7));
+        let mut s = Sampler {
+            state: 0,
+            inc: (mix64(c ^ 0x2545_f491_4f6c_dd1d) << 1) | 1,
+        };
+        s.state = s.state.wrapping_mul(PCG_MULT).wrapping_add(s.inc);
+        s.state = s.state.wrapping_add(c);
+        s.state = s.state.wrapping_mul(PCG_MULT).wrapping_add(s.inc);
+        s
+    }
+
+    /// The next 32 uniformly distributed bits.
+    #[inline]
+    pub fn next_u32(&mut self) -> u32 {
+        let old = self.state;
+        self.state = old.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
+        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+        let rot = (old >> 59) as u32;
+        xorshifted.rotate_right(rot)
+    }
+
+    /// A uniform number in [0, 1) (24 bits, so 1.0 is never returned).
+    #[inline]
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    }
+
+    /// Two uniform numbers in [0, 1)².
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        let x = self.next_f32();
+        Vec2::new(x, self.next_f32())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_inputs_same_stream_and_distinct_pixels_differ() {
+        let mut a = Sampler::new(7, 123, 4);
+        let mut b = Sampler::new(7, 123, 4);
+        let mut c = Sampler::new(7, 124, 4);
+        let mut d = Sampler::new(8, 123, 4);
+        let va: Vec<u32> = (0..16).map(|_| a.next_u32()).collect();
+        let vb: Vec<u32> = (0..16).map(|_| b.next_u32()).collect();
+        let vc: Vec<u32> = (0..16).map(|_| c.next_u32()).collect();
+        let vd: Vec<u32> = (0..16).map(|_| d.next_u32()).collect();
+        assert_eq!(va, vb);
+        assert_ne!(va, vc);
+        assert_ne!(va, vd);
+    }
+
+    #[test]
+    fn uniform_mean_and_range() {
+        let mut s = Sampler::new(1, 2, 3);
+        let n = 200_000;
+        let mut sum = 0.0f64;
+        for _ in 0..n {
+            let x = s.next_f32();
+            assert!((0.0..1.0).contains(&x));
+            sum += x as f64;
+        }
+        let mean = sum / n as f64;
+        // Standard error is 1/sqrt(12 n) ≈ 6.5e-4.
+        assert!((mean - 0.5).abs() < 4e-3, "mean {mean}");
+    }
+}
