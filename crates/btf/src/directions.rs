@@ -541,6 +541,23 @@ mod tests {
         v
     }
 
+    /// Interpolators built once per test binary (building the grid takes milliseconds).
+    fn interp(k: usize, mode: Interpolation) -> &'static DirectionInterpolator {
+        static CELLS: std::sync::OnceLock<Vec<DirectionInterpolator>> = std::sync::OnceLock::new();
+        let all = CELLS.get_or_init(|| {
+            sets()
+                .iter()
+                .flat_map(|s| {
+                    [
+                        DirectionInterpolator::new(s, Interpolation::Delaunay),
+                        DirectionInterpolator::new(s, Interpolation::Nearest3),
+                    ]
+                })
+                .collect()
+        });
+        &all[2 * k + (mode == Interpolation::Nearest3) as usize]
+    }
+
     fn sets() -> Vec<DirectionSet> {
         vec![
             DirectionSet::bonn(),
@@ -563,7 +580,7 @@ mod tests {
         fn weights_nonnegative_sum_to_one(th in 0.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3, near in any::<bool>()) {
             let set = &sets()[k];
             let mode = if near { Interpolation::Nearest3 } else { Interpolation::Delaunay };
-            let it = DirectionInterpolator::new(set, mode);
+            let it = interp(k, mode);
             let w = it.weights(dir(th, ph));
             let s: f32 = w.iter().map(|x| x.1).sum();
             prop_assert!((s - 1.0).abs() < 1e-5);
@@ -574,7 +591,7 @@ mod tests {
         fn measured_direction_returns_itself(k in 0usize..3, pick in any::<prop::sample::Index>(), near in any::<bool>()) {
             let set = &sets()[k];
             let mode = if near { Interpolation::Nearest3 } else { Interpolation::Delaunay };
-            let it = DirectionInterpolator::new(set, mode);
+            let it = interp(k, mode);
             let i = pick.index(set.len());
             let (t, p) = set.angles_deg()[i];
             // Through the angle conversion, as a renderer would produce it.
@@ -587,7 +604,7 @@ mod tests {
         #[test]
         fn delaunay_weights_are_continuous(th in 0.0f32..89.0, ph in 0.0f32..360.0, dth in -1.0f32..1.0, dph in -1.0f32..1.0, k in 0usize..3) {
             let set = &sets()[k];
-            let it = DirectionInterpolator::new(set, Interpolation::Delaunay);
+            let it = interp(k, Interpolation::Delaunay);
             let eps = 1e-3; // degrees
             let a = dense(&it.weights(dir(th, ph)), set.len());
             let b = dense(&it.weights(dir((th + dth * eps).max(0.0), ph + dph * eps)), set.len());
@@ -599,7 +616,7 @@ mod tests {
         #[test]
         fn grid_agrees_with_scan(th in 0.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3) {
             let set = &sets()[k];
-            let it = DirectionInterpolator::new(set, Interpolation::Delaunay);
+            let it = interp(k, Interpolation::Delaunay);
             let p = dir(th, ph);
             let a = dense(&it.weights(p), set.len());
             let b = dense(&it.weights_scan(p), set.len());
@@ -610,7 +627,7 @@ mod tests {
         #[test]
         fn nearest3_picks_the_three_closest(th in 0.0f32..90.0, ph in 0.0f32..360.0) {
             let set = DirectionSet::bonn();
-            let it = DirectionInterpolator::new(&set, Interpolation::Nearest3);
+            let it = interp(0, Interpolation::Nearest3);
             let p = dir(th, ph);
             let w = it.weights(p);
             let mut all: Vec<f32> = set.directions().iter().map(|d| d.dot(p)).collect();

@@ -1,0 +1,110 @@
+//! `btf.json`: our optional dataset manifest (DESIGN.md §4). When present it wins over file names.
+
+use crate::BtfError;
+use crate::convention::AzimuthConvention;
+use crate::slice::Encoding;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The manifest's file name inside a dataset folder.
+pub const MANIFEST_NAME: &str = "btf.json";
+
+/// The current manifest format version.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The contents of `btf.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Format version (currently 1).
+    pub format_version: u32,
+    /// Slice width in texels.
+    pub width: u32,
+    /// Slice height in texels.
+    pub height: u32,
+    /// Channel encoding of integer images (`linear`, `srgb`, `gamma(g)`).
+    #[serde(default)]
+    pub encoding: Encoding,
+    /// Azimuth convention of the angles below (default: Bonn).
+    #[serde(default)]
+    pub azimuth: AzimuthConvention,
+    /// Physical size of the sample in millimetres (width, height), when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_size_mm: Option<[f32; 2]>,
+    /// Mean linear RGB of the frontal slice, for previews without loading slices.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_color: Option<[f32; 3]>,
+    /// Free text: what made the dataset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<String>,
+    /// Every slice.
+    pub slices: Vec<ManifestSlice>,
+}
+
+/// One slice entry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestSlice {
+    /// Light polar angle, degrees.
+    pub theta_light: f32,
+    /// Light azimuth, degrees (dataset convention).
+    pub phi_light: f32,
+    /// View polar angle, degrees.
+    pub theta_view: f32,
+    /// View azimuth, degrees (dataset convention).
+    pub phi_view: f32,
+    /// Image file, relative to the manifest's folder.
+    pub file: String,
+    /// Mean linear RGB of this slice (for importance sampling), when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<[f32; 3]>,
+}
+
+impl Manifest {
+    /// Reads and checks a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest, BtfError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BtfError::io(path, &e))?;
+        let m: Manifest = serde_json::from_str(&text).map_err(|e| BtfError::Manifest {
+            path: path.to_path_buf(),
+            message: format!("{e}; see docs/architecture.md (btf::manifest) for the schema"),
+        })?;
+        let bad = |message: String| BtfError::Manifest {
+            path: path.to_path_buf(),
+            message,
+        };
+        if m.format_version != FORMAT_VERSION {
+            return Err(bad(format!(
+                "format_version {} is not supported; this build reads version {FORMAT_VERSION}",
+                m.format_version
+            )));
+        }
+        if m.width == 0 || m.height == 0 {
+            return Err(bad("width and height must be positive".into()));
+        }
+        if m.slices.is_empty() {
+            return Err(bad(
+                "the slice list is empty; list every (light, view) image".into(),
+            ));
+        }
+        for s in &m.slices {
+            for (name, t) in [("theta_light", s.theta_light), ("theta_view", s.theta_view)] {
+                if !(0.0..=90.0).contains(&t) {
+                    return Err(bad(format!(
+                        "{}: {name} = {t} is outside [0, 90] degrees",
+                        s.file
+                    )));
+                }
+            }
+        }
+        Ok(m)
+    }
+
+    /// Writes the manifest atomically (temporary file + rename).
+    pub fn save(&self, path: &Path) -> Result<(), BtfError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| BtfError::Manifest {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text).map_err(|e| BtfError::io(&tmp, &e))?;
+        std::fs::rename(&tmp, path).map_err(|e| BtfError::io(path, &e))
+    }
+}

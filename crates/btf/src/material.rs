@@ -1,0 +1,292 @@
+//! [`Btf`]: a dataset with its direction interpolators and slice cache, evaluated at a source texel and
+//! two directions (DESIGN.md §5): 3 light × 3 view slices, weight w_light·w_view, bilinear in space.
+
+use crate::BtfError;
+use crate::cache::{CacheStats, SliceCache};
+use crate::convention::DatasetMap;
+use crate::dataset::{self, SliceSource};
+use crate::directions::{DirectionInterpolator, Interpolation, combine};
+use crate::slice::{Encoding, Slice};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+/// How to open a [`Btf`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BtfOptions {
+    /// Slice cache budget in bytes of decoded slices.
+    pub cache_budget: usize,
+    /// Direction interpolation rule.
+    pub interpolation: Interpolation,
+    /// Overrides the dataset's channel encoding of integer images.
+    pub encoding_override: Option<Encoding>,
+    /// Cache shards (see [`crate::cache`]); 0 = the default.
+    pub shards: usize,
+}
+
+impl Default for BtfOptions {
+    fn default() -> Self {
+        BtfOptions {
+            cache_budget: 512 << 20,
+            interpolation: Interpolation::Delaunay,
+            encoding_override: None,
+            shards: 0,
+        }
+    }
+}
+
+/// Up to nine (light, view, weight) triples; the count says how many are in use.
+pub type Pairs9 = [(u32, u32, f32); 9];
+
+/// A measured BTF material.
+pub struct Btf {
+    source: Arc<dyn SliceSource>,
+    cache: SliceCache,
+    light: DirectionInterpolator,
+    view: DirectionInterpolator,
+    map: DatasetMap,
+    width: u32,
+    height: u32,
+    mean: OnceLock<Vec3>,
+    table: OnceLock<Vec<Vec3>>,
+}
+
+/// Up to 9 weighted slices for one (ω_i, ω_o): evaluate texels with [`SliceSet::texel`] or
+/// [`SliceSet::bilinear`].
+#[derive(Clone)]
+pub struct SliceSet {
+    slices: [Option<Arc<Slice>>; 9],
+    weights: [f32; 9],
+    pairs: [(u32, u32); 9],
+    n: usize,
+    width: u32,
+    height: u32,
+}
+
+impl SliceSet {
+    /// The (light, view, weight) triples in use.
+    pub fn pairs(&self) -> impl Iterator<Item = (u32, u32, f32)> + '_ {
+        (0..self.n).map(|i| (self.pairs[i].0, self.pairs[i].1, self.weights[i]))
+    }
+
+    /// Weighted value at integer source texel (sx, sy); coordinates wrap.
+    #[inline]
+    pub fn texel(&self, sx: i64, sy: i64) -> Vec3 {
+        let x = sx.rem_euclid(self.width as i64) as usize;
+        let y = sy.rem_euclid(self.height as i64) as usize;
+        let i = (y * self.width as usize + x) * 3;
+        let mut acc = [0.0f32; 3];
+        for k in 0..self.n {
+            if let Some(s) = &self.slices[k] {
+                let t = s.texel_at(i);
+                let w = self.weights[k];
+                acc[0] += w * t[0];
+                acc[1] += w * t[1];
+                acc[2] += w * t[2];
+            }
+        }
+        Vec3::from(acc)
+    }
+
+    /// Bilinear value at continuous source texel coordinates (texel i's centre at i + 0.5); wraps.
+    #[inline]
+    pub fn bilinear(&self, x: f32, y: f32) -> Vec3 {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let fx = x - 0.5;
+        let fy = y - 0.5;
+        let x0f = fx.floor();
+        let y0f = fy.floor();
+        let (tx, ty) = (fx - x0f, fy - y0f);
+        let x0 = (x0f as i64).rem_euclid(w) as usize;
+        let y0 = (y0f as i64).rem_euclid(h) as usize;
+        let x1 = if x0 + 1 == w as usize { 0 } else { x0 + 1 };
+        let y1 = if y0 + 1 == h as usize { 0 } else { y0 + 1 };
+        let row = self.width as usize;
+        let idx = [
+            (y0 * row + x0) * 3,
+            (y0 * row + x1) * 3,
+            (y1 * row + x0) * 3,
+            (y1 * row + x1) * 3,
+        ];
+        let bw = [
+            (1.0 - tx) * (1.0 - ty),
+            tx * (1.0 - ty),
+            (1.0 - tx) * ty,
+            tx * ty,
+        ];
+        let mut acc = [0.0f32; 3];
+        for k in 0..self.n {
+            if let Some(s) = &self.slices[k] {
+                let mut t = [0.0f32; 3];
+                for j in 0..4 {
+                    let v = s.texel_at(idx[j]);
+                    t[0] += bw[j] * v[0];
+                    t[1] += bw[j] * v[1];
+                    t[2] += bw[j] * v[2];
+                }
+                let wk = self.weights[k];
+                acc[0] += wk * t[0];
+                acc[1] += wk * t[1];
+                acc[2] += wk * t[2];
+            }
+        }
+        Vec3::from(acc)
+    }
+}
+
+impl Btf {
+    /// Opens the dataset at `dir` (see [`dataset::open`]).
+    pub fn open(dir: &Path, opts: BtfOptions) -> Result<Btf, BtfError> {
+        let src = dataset::open_with(dir, opts.encoding_override)?;
+        Btf::from_source(Arc::from(src), opts)
+    }
+
+    /// A BTF over any slice source.
+    pub fn from_source(source: Arc<dyn SliceSource>, opts: BtfOptions) -> Result<Btf, BtfError> {
+        let shards = if opts.shards == 0 {
+            crate::cache::DEFAULT_SHARDS
+        } else {
+            opts.shards
+        };
+        let cache = SliceCache::with_shards(source.clone(), opts.cache_budget, shards)?;
+        Ok(Btf {
+            light: DirectionInterpolator::new(source.lights(), opts.interpolation),
+            view: DirectionInterpolator::new(source.views(), opts.interpolation),
+            map: source.convention().matrix(),
+            width: source.width(),
+            height: source.height(),
+            source,
+            cache,
+            mean: OnceLock::new(),
+            table: OnceLock::new(),
+        })
+    }
+
+    /// Slice width in texels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Slice height in texels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The dataset.
+    pub fn source(&self) -> &Arc<dyn SliceSource> {
+        &self.source
+    }
+
+    /// The slice cache.
+    pub fn cache(&self) -> &SliceCache {
+        &self.cache
+    }
+
+    /// Cache statistics.
+    pub fn stats(&self) -> CacheStats {
+        self.cache.stats()
+    }
+
+    /// The (light, view, weight) triples for local directions (texture frame, pointing away from the
+    /// surface); `None` below the horizon. No slice is loaded.
+    #[inline]
+    pub fn weights(&self, wi_local: Vec3, wo_local: Vec3) -> Option<(Pairs9, usize)> {
+        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
+            return None;
+        }
+        let li = self.map.apply(wi_local).normalize_or_zero();
+        let vo = self.map.apply(wo_local).normalize_or_zero();
+        let wl = self.light.weights(li);
+        let wv = self.view.weights(vo);
+        Some(combine(&wl, &wv))
+    }
+
+    /// Loads the weighted slices for (ω_i, ω_o) in the texture frame; `None` below the horizon.
+    #[inline]
+    pub fn prepare(&self, wi_local: Vec3, wo_local: Vec3) -> Result<Option<SliceSet>, BtfError> {
+        let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
+            return Ok(None);
+        };
+        let mut set = SliceSet {
+            slices: Default::default(),
+            weights: [0.0; 9],
+            pairs: [(0, 0); 9],
+            n,
+            width: self.width,
+            height: self.height,
+        };
+        for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
+            set.slices[k] = Some(self.cache.get(l, v)?);
+            set.weights[k] = w;
+            set.pairs[k] = (l, v);
+        }
+        Ok(Some(set))
+    }
+
+    /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`Btf::prepare`] + bilinear. Zero below
+    /// the horizon. The value includes cos θ_i (DESIGN.md §3).
+    #[inline]
+    pub fn eval(&self, x: f32, y: f32, wi_local: Vec3, wo_local: Vec3) -> Result<Vec3, BtfError> {
+        Ok(match self.prepare(wi_local, wo_local)? {
+            Some(s) => s.bilinear(x, y),
+            None => Vec3::ZERO,
+        })
+    }
+
+    /// Indices of the slice nearest to frontal light and frontal view.
+    pub fn frontal(&self) -> (u32, u32) {
+        (
+            self.source.lights().most_frontal() as u32,
+            self.source.views().most_frontal() as u32,
+        )
+    }
+
+    /// The slice nearest to frontal light and view, for `--smooth` (through the cache).
+    pub fn smooth_slice(&self) -> Result<Arc<Slice>, BtfError> {
+        let (l, v) = self.frontal();
+        self.cache.get(l, v)
+    }
+
+    /// The mean linear RGB of the frontal slice (for `--preview`).
+    ///
+    /// Taken from the manifest when it records it (no decoding); otherwise the frontal slice is decoded
+    /// once, outside the cache, and its mean remembered.
+    pub fn mean_color(&self) -> Result<Vec3, BtfError> {
+        if let Some(m) = self.mean.get() {
+            return Ok(*m);
+        }
+        let m = match self.source.mean_color_hint() {
+            Some(m) => m,
+            None => {
+                let (l, v) = self.frontal();
+                self.source.decode(l, v)?.mean()
+            }
+        };
+        Ok(*self.mean.get_or_init(|| m))
+    }
+
+    /// Mean linear RGB of every slice, indexed light · views + view, for importance sampling of lights
+    /// and directions.
+    ///
+    /// From the manifest when recorded (synthesised datasets record it); otherwise computed on the first
+    /// call by decoding every slice once in parallel (bypassing the cache, so it does not disturb it):
+    /// about as long as reading the dataset once (seconds for 6561 Bonn JPEGs on two cores).
+    pub fn mean_reflectance_table(&self) -> Result<&[Vec3], BtfError> {
+        if let Some(t) = self.table.get() {
+            return Ok(t);
+        }
+        let t = match self.source.mean_table_hint() {
+            Some(t) => t,
+            None => {
+                let nv = self.source.views().len() as u32;
+                let n = self.source.slice_count() as u32;
+                (0..n)
+                    .into_par_iter()
+                    .map(|i| self.source.decode(i / nv, i % nv).map(|s| s.mean()))
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+        };
+        Ok(self.table.get_or_init(|| t))
+    }
+}
