@@ -192,3 +192,35 @@ fn bad_inputs_give_errors_naming_the_folder() {
         assert!(e.to_string().contains(&*p.to_string_lossy()), "{e}");
     }
 }
+
+#[test]
+fn info_describes_directions_sizes_and_encoding() {
+    let d = Scratch::new("info");
+    let mut o = small_opts(SynthMaterial::Corduroy, 8, FileKind::Png);
+    o.views = DirectionSpec::Frontal;
+    btf::synthesize(&d.0, &o).unwrap();
+    let i = btf::describe(&d.0).unwrap();
+    assert_eq!(
+        (i.slices, i.width, i.slice_bytes, i.decoded_bytes),
+        (19, 8, 8 * 8 * 3, 19 * 8 * 8 * 3)
+    );
+    let on_disk: u64 = files(&d.0)
+        .iter()
+        .map(|p| std::fs::metadata(p).unwrap().len())
+        .sum();
+    assert_eq!(i.size_on_disk, on_disk);
+    let text = i.to_string();
+    println!("{text}");
+    for want in [
+        "19 (19 lights × 1 views)",
+        "8×8 texels",
+        "RGB 8-bit",
+        "encoding linear",
+        "Bonn",
+        "θ    30°:   6 azimuth(s) φ = 0..300 step 60",
+        "θ     0°:   1 azimuth(s) φ = 0",
+        "decoded   3.6 KiB",
+    ] {
+        assert!(text.contains(want), "missing `{want}` in\n{text}");
+    }
+}
