@@ -100,17 +100,13 @@ pub struct AnalysisReport {
     pub timing: AnalysisTiming,
 }
 
-/// Fraction of the control field that disjoint candidate regions can fill in practice.
-const PACKING: f64 = 0.55;
-
-/// Largest tile side whose regions fit `count` times into a `w × h` sample.
+/// Largest tile side whose `(t + o)²` regions fit `count` times, disjoint, into a `w × h`
+/// sample (as a grid packing, which the search can always fall back to).
 pub fn max_tile_size(w: usize, h: usize, count: usize) -> usize {
     let mut best = 0;
     for t in MIN_TILE_SIZE..=w.min(h) {
         let side = t + overlap_for(t);
-        let fits = side <= w.min(h)
-            && (count <= 1 || (count * side * side) as f64 <= PACKING * (w * h) as f64);
-        if fits {
+        if (w / side) * (h / side) >= count.max(1) {
             best = t;
         }
     }
@@ -184,7 +180,10 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
                 );
                 k += 1;
             }
-            min_size = sizes.min_size;
+            min_size = families
+                .first()
+                .and_then(|f| f.first().copied())
+                .unwrap_or(sizes.min_size);
         } else {
             min_size = sizes.min_size.min(max_size);
             families.extend((min_size..=max_size).map(|t| vec![t]));
@@ -216,6 +215,26 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
 
     let tiles_start = Instant::now();
     let t = chosen.size;
+    let band = if params.seam_band > 0 {
+        params.seam_band as usize
+    } else {
+        (t / 4).max(2)
+    };
+    let mut chosen = chosen;
+    if count >= 2
+        && let Some(better) = crate::select::select_sources(
+            features,
+            &chosen.pool,
+            count,
+            sizes.step,
+            chosen.overlap,
+            band,
+            gbar,
+        )
+    {
+        chosen.score = better.iter().map(|t| t.q).sum::<f64>() / count as f64;
+        chosen.tiles = better;
+    }
     let sources: Vec<Vec<u32>> = chosen
         .tiles
         .iter()
@@ -226,11 +245,6 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
                 .collect()
         })
         .collect();
-    let band = if params.seam_band > 0 {
-        params.seam_band as usize
-    } else {
-        (t / 4).max(2)
-    };
     let toroidal_max = chosen
         .tiles
         .iter()

@@ -36,6 +36,43 @@ pub fn seam_band(t: usize, band: usize) -> Vec<usize> {
         .collect()
 }
 
+/// The minimum-error cross seam between source `a` (left, or top) and source `b` (right, or
+/// bottom) of side t: a vertical seam walks the rows (t/2 + k) mod t, a horizontal one the
+/// columns. Step cost is Kwatra's: the two sources' mismatch at both texels flanking the cut.
+/// Returns `(path, total cost, largest step cost)`.
+pub fn cross_seam(
+    f: &FeatureImage,
+    a: &[u32],
+    b: &[u32],
+    t: usize,
+    bands: &[usize],
+    vertical: bool,
+) -> (Vec<usize>, f64, f64) {
+    let half = t / 2;
+    let d = |x: usize, y: usize| -> f64 {
+        f.distance2(unpack(a[y * t + x]), unpack(b[y * t + x])) as f64
+    };
+    let mut cost = vec![0.0f64; t * t];
+    for k in 0..t {
+        let line = (half + k) % t;
+        for pos in half - bands[k]..=half + bands[k] {
+            cost[k * t + pos] = if vertical {
+                d(pos - 1, line) + d(pos, line)
+            } else {
+                d(line, pos - 1) + d(line, pos)
+            };
+        }
+    }
+    let (path, total) = pinned_min_path(&cost, t, t, half, bands)
+        .expect("a band containing the centre always admits the straight path");
+    let max_step = path
+        .iter()
+        .enumerate()
+        .map(|(k, &p)| cost[k * t + p])
+        .fold(0.0, f64::max);
+    (path, total, max_step)
+}
+
 /// Which quadrant texel (x, y) of a t×t corner tile takes, given the four seam values that
 /// apply to it: `v_top`/`v_bot` for its row in the upper/lower half, `h_left`/`h_right` for its
 /// column in the left/right half. Returns `(top, left)`.
@@ -101,40 +138,13 @@ impl CornerSet {
     /// Computes the 2·C² cross seams for sources of side `t`, with band half-width `band`.
     pub fn new(f: &FeatureImage, sources: Vec<Vec<u32>>, t: usize, band: usize) -> CornerSet {
         let c = sources.len();
-        let half = t / 2;
         let bands = seam_band(t, band);
         let src = &sources;
-        let d = |a: usize, b: usize, x: usize, y: usize| -> f64 {
-            f.distance2(unpack(src[a][y * t + x]), unpack(src[b][y * t + x])) as f64
-        };
-        // One DP per ordered pair and direction; `vertical` seams walk rows.
         let solve = |a: usize, b: usize, vertical: bool| -> (Vec<usize>, f64, f64) {
             if a == b {
-                return (vec![half; t], 0.0, 0.0);
+                return (vec![t / 2; t], 0.0, 0.0);
             }
-            let mut cost = vec![0.0f64; t * t];
-            for k in 0..t {
-                let line = (half + k) % t;
-                let lo = half - bands[k];
-                let hi = half + bands[k];
-                for pos in lo..=hi {
-                    // Kwatra: mismatch of the two sources at both texels flanking the cut.
-                    let (p0, p1) = if vertical {
-                        (d(a, b, pos - 1, line), d(a, b, pos, line))
-                    } else {
-                        (d(a, b, line, pos - 1), d(a, b, line, pos))
-                    };
-                    cost[k * t + pos] = p0 + p1;
-                }
-            }
-            let (path, total) = pinned_min_path(&cost, t, t, half, &bands)
-                .expect("a band containing the centre always admits the straight path");
-            let max_step = path
-                .iter()
-                .enumerate()
-                .map(|(k, &p)| cost[k * t + p])
-                .fold(0.0, f64::max);
-            (path, total, max_step)
+            cross_seam(f, &src[a], &src[b], t, &bands, vertical)
         };
         let jobs: Vec<(usize, usize, bool)> = (0..c)
             .flat_map(|a| (0..c).flat_map(move |b| [(a, b, true), (a, b, false)]))

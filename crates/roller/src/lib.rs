@@ -23,6 +23,7 @@ pub mod hash;
 pub mod preview;
 pub mod seam;
 pub mod search;
+pub mod select;
 pub mod tileset;
 pub mod toroidal;
 

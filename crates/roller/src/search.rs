@@ -121,6 +121,8 @@ pub struct SizeResult {
     pub tiles: Vec<ToroidalTile>,
     /// Mean q of the chosen tiles.
     pub score: f64,
+    /// Every tile evaluated with exact cuts, best q first (the pool for source selection).
+    pub pool: Vec<ToroidalTile>,
 }
 
 /// Finds `count` double-toroidal tiles of side `t` from pairwise disjoint sample regions,
@@ -166,7 +168,8 @@ pub fn search_size(
         }
         chosen
     };
-    let mut chosen = pick_disjoint(&evaluate(&origins));
+    let mut pool = evaluate(&origins);
+    let mut chosen = pick_disjoint(&pool);
     if chosen.len() < count {
         // The suppressed list clusters in the best area: add the best coarse origins that are
         // disjoint from each other, which exist whenever the sample can host `count` regions.
@@ -182,9 +185,20 @@ pub fn search_size(
         origins.extend(disjoint.iter().copied());
         origins.sort_unstable();
         origins.dedup();
-        chosen = pick_disjoint(&evaluate(&origins));
+        pool = evaluate(&origins);
+        chosen = pick_disjoint(&pool);
         if chosen.len() < count && disjoint.len() == count {
             chosen = evaluate(&disjoint);
+        }
+        if chosen.len() < count {
+            // Tight fits: the grid packing always works when `count` regions fit at all.
+            let (w, h) = (f.width, f.height);
+            let grid: Vec<(usize, usize)> = (0..h / side)
+                .flat_map(|j| (0..w / side).map(move |i| (i * side, j * side)))
+                .collect();
+            if grid.len() >= count {
+                chosen = pick_disjoint(&evaluate(&grid));
+            }
         }
     }
     if chosen.len() < count {
@@ -196,5 +210,6 @@ pub fn search_size(
         overlap: o,
         tiles: chosen,
         score,
+        pool,
     })
 }

@@ -22,7 +22,7 @@ const MAGIC: &[u8; 8] = b"BTFROLL\0";
 /// NE = (i+1, j), SW = (i, j+1), SE = (i+1, j+1) have those colours. Neighbouring tiles hash the
 /// same shared corners, so they always agree; the set is complete, so a tile always exists.
 /// C = 1 is one toroidal tile repeated; [`TileSet::identity`] repeats the sample unchanged.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct TileSet {
     tile_width: u32,
     tile_height: u32,
@@ -35,6 +35,26 @@ pub struct TileSet {
     maps: Vec<u32>,
     fingerprint: u64,
     report: AnalysisReport,
+}
+
+/// Equal when they map every texel alike and report the same analysis; wall-clock timings
+/// are ignored, so two runs of a deterministic analysis compare equal.
+impl PartialEq for TileSet {
+    fn eq(&self, other: &Self) -> bool {
+        let untimed = |r: &AnalysisReport| AnalysisReport {
+            timing: Default::default(),
+            ..r.clone()
+        };
+        self.tile_width == other.tile_width
+            && self.tile_height == other.tile_height
+            && self.colours == other.colours
+            && self.seed == other.seed
+            && self.sample_width == other.sample_width
+            && self.sample_height == other.sample_height
+            && self.fingerprint == other.fingerprint
+            && self.maps == other.maps
+            && untimed(&self.report) == untimed(&other.report)
+    }
 }
 
 /// What the file stores besides the maps.
@@ -110,6 +130,16 @@ impl TileSet {
         };
         let p = self.maps[(id * th as usize + ly as usize) * tw as usize + lx as usize];
         (p & 0xffff, p >> 16)
+    }
+
+    /// The same tiles with another corner hash seed, e.g. one per material instance, so that
+    /// two surfaces using one analysis do not show the same tiling. The analysis itself does
+    /// not depend on the seed.
+    pub fn reseeded(&self, seed: u64) -> TileSet {
+        let mut set = self.clone();
+        set.seed = seed;
+        set.key = seed_key(seed);
+        set
     }
 
     /// The tile id at tile coordinates (i, j): `((nw·C + ne)·C + sw)·C + se`.
