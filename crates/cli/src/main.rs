@@ -1,1 +1,28 @@
-fn main() {}
+//! `btf-trace`: render glTF 2.0 scenes with measured BTF materials.
+//!
+//! `btf-trace SCENE [options]` renders (see `args.rs` for the options); other verbs are
+//! subcommands (`info`, `roll`, `synth` — added in their own files). Errors print one `error:` line
+//! and exit with status 2.
+
+mod args;
+mod render;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    let result = match cli.command {
+        Some(command) => match command {},
+        None => render::run(cli.render),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of causes joined, the way anyhow's alternate Display does.
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}

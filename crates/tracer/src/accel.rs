@@ -27,6 +27,14 @@ pub struct Hit {
     pub bary: Vec2,
 }
 
+/// The direction with negative zeros made positive. obvhs 0.4 picks the traversal octant from
+/// `d < 0` but the slab test from the sign of `1/d`, so a `-0.0` component (e.g. from negating an
+/// axis) makes the two disagree and the ray misses everything.
+#[inline]
+fn canonical(d: Vec3) -> Vec3A {
+    Vec3A::from(d) + Vec3A::ZERO
+}
+
 /// The BVH with its triangles in BVH order.
 pub struct Accel {
     bvh: Option<CwBvh>,
@@ -104,7 +112,7 @@ impl Accel {
     #[inline]
     pub fn closest(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
-        let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
+        let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);
         let mut hit = RayHit::none();
         if !bvh.ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
             return None;
@@ -123,10 +131,10 @@ impl Accel {
     pub fn occluded(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> bool {
         match &self.bvh {
             None => false,
-            Some(bvh) => !bvh
-                .ray_traverse_miss(Ray::new(origin.into(), dir.into(), tmin, tmax), |r, id| {
-                    self.tris[id].intersect(r)
-                }),
+            Some(bvh) => !bvh.ray_traverse_miss(
+                Ray::new(origin.into(), canonical(dir), tmin, tmax),
+                |r, id| self.tris[id].intersect(r),
+            ),
         }
     }
 }
@@ -195,6 +203,25 @@ mod tests {
             }
         }
         assert!(checked > 100, "too few hits to mean anything: {checked}");
+    }
+
+    #[test]
+    fn negative_zero_direction_components_still_hit() {
+        let s = 4.0;
+        let p = [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ];
+        let a = Accel::build(&[[p[0], p[2], p[1]], [p[0], p[3], p[2]]]);
+        let d = -Vec3::new(0.0, 1.0, 0.0);
+        assert!(d.x.is_sign_negative());
+        let h = a
+            .closest(Vec3::new(0.3, 5.0, 0.2), d, 0.0, f32::INFINITY)
+            .expect("hit");
+        assert_eq!(h.t, 5.0);
+        assert!(a.occluded(Vec3::new(0.3, 5.0, 0.2), d, 0.0, 10.0));
     }
 
     #[test]

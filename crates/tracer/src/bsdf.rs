@@ -38,7 +38,9 @@ pub trait Bxdf {
 
 /// glTF 2.0 metallic-roughness BRDF (specification appendix B): a Lambertian base under a GGX
 /// dielectric coat (f0 = 0.04, Schlick Fresnel weighting the layers), mixed by `metallic` with a
-/// GGX conductor whose Schlick f0 is the base colour.
+/// GGX conductor whose Schlick f0 is the base colour. KHR_materials_specular's factors scale the
+/// dielectric Fresnel: f0 = min(0.04·specular_color, 1)·specular, f90 = specular (so
+/// `specular = 0` leaves an exactly Lambertian dielectric).
 #[derive(Clone, Copy, Debug)]
 pub struct GltfBrdf {
     /// Linear base colour.
@@ -47,6 +49,10 @@ pub struct GltfBrdf {
     pub metallic: f32,
     /// The GGX lobe (α = roughness²).
     pub ggx: Ggx,
+    /// KHR_materials_specular `specularFactor` (1 without the extension).
+    pub specular: f32,
+    /// KHR_materials_specular `specularColorFactor` (1 without the extension).
+    pub specular_color: Vec3,
 }
 
 impl GltfBrdf {
@@ -57,17 +63,36 @@ impl GltfBrdf {
             base_color: base_color.max(Vec3::ZERO),
             metallic: metallic.clamp(0.0, 1.0),
             ggx: Ggx::new(r * r),
+            specular: 1.0,
+            specular_color: Vec3::ONE,
         }
+    }
+
+    /// The same BRDF with KHR_materials_specular factors.
+    pub fn with_specular(mut self, specular: f32, specular_color: Vec3) -> GltfBrdf {
+        self.specular = specular.clamp(0.0, 1.0);
+        self.specular_color = specular_color.max(Vec3::ZERO);
+        self
+    }
+
+    /// Dielectric Schlick Fresnel for the weight `s` = (1 − |v·h|)⁵.
+    #[inline]
+    fn dielectric_fresnel(&self, s: f32) -> Vec3 {
+        let f0 = (0.04 * self.specular_color).min(Vec3::ONE) * self.specular;
+        f0 + (Vec3::splat(self.specular) - f0) * s
     }
 
     /// Probability of sampling the specular lobe for `wo`: its estimated share of the albedo.
     fn specular_probability(&self, wo: Vec3) -> f32 {
         let s = (1.0 - wo.z.clamp(0.0, 1.0)).powi(5);
-        let f_dielectric = 0.04 + 0.96 * s;
+        let f_dielectric = luminance(self.dielectric_fresnel(s));
         let f_metal = luminance(self.base_color + (Vec3::ONE - self.base_color) * s);
         let spec = (1.0 - self.metallic) * f_dielectric + self.metallic * f_metal;
         let diff = (1.0 - self.metallic) * (1.0 - f_dielectric) * luminance(self.base_color);
-        if spec + diff <= 0.0 {
+        if spec <= 0.0 {
+            // No specular lobe at all (a KHR_materials_specular 0 dielectric): sample only the base.
+            0.0
+        } else if spec + diff <= 0.0 {
             0.5
         } else {
             (spec / (spec + diff)).clamp(0.05, 0.95)
@@ -93,9 +118,9 @@ impl Bxdf for GltfBrdf {
         let s = (1.0 - vh).powi(5);
         // Specular term D·G / (4 |n·l| |n·v|), times cos θ_i.
         let spec = self.ggx.d(h) * self.ggx.g(wo, wi) / (4.0 * wo.z);
-        let f_dielectric = 0.04 + 0.96 * s;
-        let dielectric = self.base_color * (FRAC_1_PI * wi.z * (1.0 - f_dielectric))
-            + Vec3::splat(spec * f_dielectric);
+        let f_dielectric = self.dielectric_fresnel(s);
+        let dielectric =
+            self.base_color * (Vec3::ONE - f_dielectric) * (FRAC_1_PI * wi.z) + f_dielectric * spec;
         let f_metal = self.base_color + (Vec3::ONE - self.base_color) * s;
         let metal = f_metal * spec;
         dielectric * (1.0 - self.metallic) + metal * self.metallic
@@ -296,6 +321,25 @@ mod tests {
                 }
             }
             prop_assert!((acc / n as f32).max_element() < 1.05);
+        }
+    }
+
+    #[test]
+    fn zero_specular_is_exactly_lambertian() {
+        let b = GltfBrdf::new(Vec3::new(0.7, 0.2, 0.1), 0.0, 0.3).with_specular(0.0, Vec3::ONE);
+        let l = Lambert {
+            albedo: Vec3::new(0.7, 0.2, 0.1),
+        };
+        let mut s = Sampler::new(5, 0, 0);
+        for _ in 0..100 {
+            let wo = crate::sampling::cosine_hemisphere(s.next_2d());
+            let wi = crate::sampling::cosine_hemisphere(s.next_2d());
+            let (fb, fl) = (b.eval(wo, wi), l.eval(wo, wi));
+            assert!(
+                (fb - fl).abs().max_element() < 1e-6,
+                "{fb} vs {fl} for {wo} {wi}"
+            );
+            assert!((b.pdf(wo, wi) - l.pdf(wo, wi)).abs() < 1e-5);
         }
     }
 

@@ -7,6 +7,8 @@
 //! lists, strips and fans are loaded; points and lines are skipped with a warning. Missing normals
 //! give flat shading (glTF asks for flat normals). A normal-mapped primitive without TANGENT gets
 //! per-vertex tangents accumulated from its triangles' dP/du (not MikkTSpace; see the warning).
+//! KHR_materials_specular is honoured for its factors when a file uses it (not when it requires
+//! it: the gltf crate refuses required extensions it does not know).
 
 use crate::camera::{CameraDesc, Projection};
 use crate::error::{Result, TracerError};
@@ -306,7 +308,26 @@ fn convert_material(m: gltf::Material) -> MaterialSlot {
         normal_texture,
         emissive: Vec3::from_array(m.emissive_factor()) * strength,
         emissive_texture: m.emissive_texture().and_then(|i| info_ref(i, true)),
+        specular: 1.0,
+        specular_color: Vec3::ONE,
     };
+    let mut material = material;
+    // KHR_materials_specular factors (its textures are not supported), read from the raw JSON.
+    if let Some(ext) = m.extension_value("KHR_materials_specular") {
+        if let Some(f) = ext.get("specularFactor").and_then(|v| v.as_f64()) {
+            material.specular = f as f32;
+        }
+        if let Some(c) = ext.get("specularColorFactor").and_then(|v| v.as_array()) {
+            let c: Vec<f32> = c
+                .iter()
+                .filter_map(|x| x.as_f64())
+                .map(|x| x as f32)
+                .collect();
+            if c.len() == 3 {
+                material.specular_color = Vec3::new(c[0], c[1], c[2]);
+            }
+        }
+    }
     MaterialSlot {
         name: m.name().map(str::to_string),
         double_sided: m.double_sided(),

@@ -30,6 +30,10 @@ pub struct PbrMaterial {
     pub emissive: Vec3,
     /// Emissive texture (sRGB), multiplied with `emissive`.
     pub emissive_texture: Option<TextureRef>,
+    /// KHR_materials_specular `specularFactor` (1 without the extension).
+    pub specular: f32,
+    /// KHR_materials_specular `specularColorFactor` (linear; 1 without the extension).
+    pub specular_color: Vec3,
 }
 
 impl Default for PbrMaterial {
@@ -44,6 +48,8 @@ impl Default for PbrMaterial {
             normal_texture: None,
             emissive: Vec3::ZERO,
             emissive_texture: None,
+            specular: 1.0,
+            specular_color: Vec3::ONE,
         }
     }
 }
@@ -156,7 +162,10 @@ impl Material {
                 Bsdf {
                     frame,
                     ng: si.ng,
-                    model: BsdfModel::Gltf(GltfBrdf::new(base.truncate(), metallic, roughness)),
+                    model: BsdfModel::Gltf(
+                        GltfBrdf::new(base.truncate(), metallic, roughness)
+                            .with_specular(m.specular, m.specular_color),
+                    ),
                 }
             }
             Material::Lambert { albedo, .. } => Bsdf {
