@@ -34,17 +34,18 @@ impl Frame {
             return None;
         }
         let t_u = tu.normalize();
-        let tv = dpdv - n * n.dot(dpdv) - t_u * t_u.dot(dpdv);
-        // Relative test: a t_v much shorter than ∂P/∂v means ∂P/∂v is (nearly) parallel to t_u.
-        let floor = DEGENERATE.max(1e-10 * dpdv.length_squared());
+        let mut tv = dpdv - n * n.dot(dpdv);
+        tv -= t_u * t_u.dot(tv);
+        // Relative test: a t_v much shorter than ∂P/∂v means ∂P/∂v is (nearly) parallel to t_u or n,
+        // where rounding would leave the frame visibly non-orthogonal.
+        let floor = DEGENERATE.max(1e-6 * dpdv.length_squared());
         if tv.length_squared().is_nan() || tv.length_squared() <= floor {
             return None;
         }
-        Some(Frame {
-            t_u,
-            t_v: tv.normalize(),
-            n,
-        })
+        // A second Gram–Schmidt pass removes what rounding left of the t_u and n components.
+        let tv = tv.normalize();
+        let tv = (tv - n * n.dot(tv) - t_u * t_u.dot(tv)).normalize();
+        Some(Frame { t_u, t_v: tv, n })
     }
 
     /// The frame from a glTF `TANGENT` attribute (xyz = tangent along +u, w = bitangent sign).

@@ -90,6 +90,38 @@ impl DirectionSpec {
     }
 }
 
+impl std::str::FromStr for DirectionSpec {
+    type Err = BtfError;
+    /// `bonn`, `coarse`, `frontal`, or rings as `θ:count,θ:count,…` (e.g. `0:1,30:6,60:12`).
+    fn from_str(s: &str) -> Result<Self, BtfError> {
+        let t = s.trim().to_ascii_lowercase();
+        match t.as_str() {
+            "bonn" => return Ok(DirectionSpec::Bonn),
+            "coarse" => return Ok(DirectionSpec::coarse()),
+            "frontal" | "single" => return Ok(DirectionSpec::Frontal),
+            _ => {}
+        }
+        let bad = || {
+            BtfError::Options(format!(
+                "direction set `{s}`: use bonn, coarse, frontal or rings like `0:1,30:6,60:12` (θ degrees:azimuths)"
+            ))
+        };
+        let rings = t
+            .split(',')
+            .map(|r| {
+                let (a, b) = r.split_once(':').ok_or_else(bad)?;
+                Ok((
+                    a.trim().parse().map_err(|_| bad())?,
+                    b.trim().parse().map_err(|_| bad())?,
+                ))
+            })
+            .collect::<Result<Vec<(u32, u32)>, BtfError>>()?;
+        let d = DirectionSpec::Rings(rings);
+        d.check()?;
+        Ok(d)
+    }
+}
+
 /// Options of [`synthesize`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthOptions {
@@ -621,6 +653,16 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn direction_specs_parse() {
+        assert_eq!("bonn".parse::<DirectionSpec>().unwrap().set().len(), 81);
+        assert_eq!("coarse".parse::<DirectionSpec>().unwrap().set().len(), 19);
+        assert_eq!("frontal".parse::<DirectionSpec>().unwrap().set().len(), 1);
+        assert_eq!("0:1, 45:8".parse::<DirectionSpec>().unwrap().set().len(), 9);
+        assert!("0:1,95:4".parse::<DirectionSpec>().is_err());
+        assert!("ring".parse::<DirectionSpec>().is_err());
+    }
 
     #[test]
     fn samples_tile_periodically() {
