@@ -286,6 +286,69 @@ mod tests {
         }
     }
 
+    fn noise_features(w: usize, h: usize, seed: u64) -> FeatureImage {
+        let data = (0..w * h * 2)
+            .map(|i| {
+                (crate::hash::mix64(seed ^ (i as u64).wrapping_mul(0x9e37)) >> 40) as f32
+                    / (1u64 << 24) as f32
+            })
+            .collect();
+        FeatureImage::new(w, h, 2, data).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Structural continuity: across every tile edge of a randomly coloured lattice, the
+        /// texels on both sides belong to the same lattice point (so they are wrap neighbours
+        /// in that point's toroidal source) except at most one pair per edge, where a cross
+        /// seam steps over the edge; and that pair is where the seam is.
+        #[test]
+        fn tile_edges_break_only_where_a_seam_crosses(seed in any::<u64>(), t in 8usize..24, c in 2usize..=3, band in 1usize..8) {
+            let o = crate::toroidal::overlap_for(t);
+            let side = t + o;
+            let f = noise_features(side * c, side, seed);
+            let sources: Vec<Vec<u32>> = (0..c)
+                .map(|k| {
+                    crate::toroidal::double_toroidal(&f, k * side, 0, t, o, 1.0)
+                        .map
+                        .iter()
+                        .map(|&(x, y)| x as u32 | ((y as u32) << 16))
+                        .collect()
+                })
+                .collect();
+            let set = CornerSet::new(&f, sources, t, band);
+            let n = 5i64;
+            let key = crate::hash::seed_key(seed);
+            let colour = |i: i64, j: i64| crate::hash::pick(crate::hash::lattice_hash(key, i, j), c as u32) as usize;
+            let id_at = |i: i64, j: i64| id_of(colour(i, j), colour(i + 1, j), colour(i, j + 1), colour(i + 1, j + 1), c);
+            // Lattice point owning texel (x, y) of tile (i, j).
+            let owner = |i: i64, j: i64, x: usize, y: usize| -> (i64, i64) {
+                let k = set.corner_at(id_at(i, j), x, y) as i64;
+                (i + (k & 1), j + (k >> 1))
+            };
+            for j in 0..n {
+                for i in 0..n {
+                    // Right edge of tile (i, j) and top edge of tile (i, j + 1).
+                    let right: Vec<usize> = (0..t).filter(|&y| owner(i, j, t - 1, y) != owner(i + 1, j, 0, y)).collect();
+                    let below: Vec<usize> = (0..t).filter(|&x| owner(i, j, x, t - 1) != owner(i, j + 1, x, 0)).collect();
+                    prop_assert!(right.len() <= 1, "right edge breaks {:?}", right);
+                    prop_assert!(below.len() <= 1, "bottom edge breaks {:?}", below);
+                    let half = t / 2;
+                    if let Some(&y) = right.first() {
+                        // The horizontal seam between (i+1, j) and (i+1, j+1) steps at the edge.
+                        let h = &set.h[colour(i + 1, j) * c + colour(i + 1, j + 1)];
+                        prop_assert!(h[t - half - 1] != h[t - half] && (y == h[t - half - 1].min(h[t - half])));
+                    }
+                    if let Some(&x) = below.first() {
+                        let v = &set.v[colour(i, j + 1) * c + colour(i + 1, j + 1)];
+                        prop_assert!(v[t - half - 1] != v[t - half] && (x == v[t - half - 1].min(v[t - half])));
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn ids_and_corners_are_inverse() {
         for c in 1..=4 {

@@ -39,6 +39,24 @@ pub fn lattice_hash(key: u64, i: i64, j: i64) -> u64 {
     row_hash(column_hash(key, i), j)
 }
 
+/// Odd multipliers (from the golden ratio and √3) for [`corner_hash`].
+const KX: u64 = 0x9e37_79b9_7f4a_7c15;
+const KY: u64 = 0xbb67_ae85_84ca_a73b;
+
+/// Hash of lattice point (i, j) with a single mix: the lattice is first folded linearly,
+/// `key + i·KX + j·KY (mod 2⁶⁴)`, which two points share only if their difference (a, b)
+/// solves `a·KX + b·KY ≡ 0`; for these constants the shortest such vector (Gauss lattice
+/// reduction) is (−537236379, −3506656843), about 2³¹·⁷ tiles, so there is no period on any
+/// surface one could render. The finaliser then
+/// makes nearby points independent. One mix instead of two halves the lookup's critical path.
+#[inline(always)]
+pub fn corner_hash(key: u64, i: i64, j: i64) -> u64 {
+    mix64(
+        key.wrapping_add((i as u64).wrapping_mul(KX))
+            .wrapping_add((j as u64).wrapping_mul(KY)),
+    )
+}
+
 /// Maps a hash uniformly onto `0..n` by multiply-shift range reduction (no modulo bias worth
 /// speaking of, and no division).
 #[inline(always)]

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::hash::{column_hash, pick, row_hash, seed_key};
+use crate::hash::{corner_hash, pick, seed_key};
 use crate::{AnalysisParams, AnalysisReport, RollerError};
 
 /// Bump when the analysis or the file layout changes: old caches then stop matching.
@@ -29,6 +29,8 @@ pub struct TileSet {
     colours: u32,
     seed: u64,
     key: u64,
+    div_x: FastDiv,
+    div_y: FastDiv,
     sample_width: u32,
     sample_height: u32,
     /// Tile-major maps, `(id · th + y) · tw + x`, packed `sx | sy << 16`.
@@ -94,6 +96,8 @@ impl TileSet {
             colours,
             seed,
             key: seed_key(seed),
+            div_x: FastDiv::new(tile_width),
+            div_y: FastDiv::new(tile_height),
             sample_width: sample.0,
             sample_height: sample.1,
             maps,
@@ -116,19 +120,19 @@ impl TileSet {
     }
 
     /// The sample texel `(sx, sy)` shown at integer texel (x, y) of the enlarged texture, for
-    /// any x, y (negative included). Pure, stateless and O(1): two Euclidean divisions, six
-    /// hash mixes and one table read.
+    /// any x, y (negative included). Pure, stateless and O(1): two Euclidean divisions (in f64,
+    /// exact), four independent hash mixes and one table read.
     #[inline]
     pub fn lookup(&self, x: i64, y: i64) -> (u32, u32) {
-        let (tw, th) = (self.tile_width as i64, self.tile_height as i64);
-        let (i, lx) = (x.div_euclid(tw), x.rem_euclid(tw));
-        let (j, ly) = (y.div_euclid(th), y.rem_euclid(th));
+        let (tw, th) = (self.tile_width as usize, self.tile_height as usize);
+        let (i, lx) = self.div_x.div_rem(x);
+        let (j, ly) = self.div_y.div_rem(y);
         let id = if self.colours == 1 {
             0
         } else {
             self.tile_id(i, j)
         };
-        let p = self.maps[(id * th as usize + ly as usize) * tw as usize + lx as usize];
+        let p = self.maps[(id * th + ly as usize) * tw + lx as usize];
         (p & 0xffff, p >> 16)
     }
 
@@ -146,18 +150,17 @@ impl TileSet {
     #[inline]
     pub fn tile_id(&self, i: i64, j: i64) -> usize {
         let c = self.colours;
-        let west = column_hash(self.key, i);
-        let east = column_hash(self.key, i.wrapping_add(1));
-        let nw = pick(row_hash(west, j), c);
-        let sw = pick(row_hash(west, j.wrapping_add(1)), c);
-        let ne = pick(row_hash(east, j), c);
-        let se = pick(row_hash(east, j.wrapping_add(1)), c);
+        let (i1, j1) = (i.wrapping_add(1), j.wrapping_add(1));
+        let nw = pick(corner_hash(self.key, i, j), c);
+        let ne = pick(corner_hash(self.key, i1, j), c);
+        let sw = pick(corner_hash(self.key, i, j1), c);
+        let se = pick(corner_hash(self.key, i1, j1), c);
         (((nw * c + ne) * c + sw) * c + se) as usize
     }
 
     /// Colour of lattice point (i, j) (the corner shared by the four tiles around it).
     pub fn corner_colour(&self, i: i64, j: i64) -> u32 {
-        pick(row_hash(column_hash(self.key, i), j), self.colours)
+        pick(corner_hash(self.key, i, j), self.colours)
     }
 
     /// The map of tile `id`: `(sx, sy)` for local (x, y) at index `y · tile_width + x`.
@@ -355,6 +358,47 @@ impl TileSet {
     }
 }
 
+/// Euclidean division by a fixed positive divisor without a 64-bit `idiv` (tens of cycles):
+/// a multiply by a precomputed reciprocal, as compilers do for constant divisors.
+#[derive(Clone, Copy, Debug)]
+pub struct FastDiv {
+    d: i64,
+    /// ⌈2^(32+l) / d⌉ with l = ⌈log₂ d⌉ (at most 33 bits).
+    m: u64,
+    shift: u32,
+    /// `k·d ≈ 2³⁰` shifts |x| < 2²⁹ onto 0 ≤ u < 2³¹.
+    k: i64,
+}
+
+impl FastDiv {
+    /// Divisor `d` ≥ 1 (0 is taken as 1).
+    pub fn new(d: u32) -> FastDiv {
+        let d = d.max(1) as u64;
+        let l = 64 - (d - 1).leading_zeros();
+        let m = ((1u128 << (32 + l)).div_ceil(d as u128)) as u64;
+        FastDiv {
+            d: d as i64,
+            m,
+            shift: 32 + l,
+            k: (1i64 << 30) / d as i64,
+        }
+    }
+
+    /// `(x.div_euclid(d), x.rem_euclid(d))`. Exact for every x: for |x| < 2²⁹ (Granlund &
+    /// Montgomery's round-up method, N = 32: ⌊u·m / 2^(32+l)⌋ = ⌊u/d⌋ for all u < 2³², and
+    /// u·m < 2⁶⁴ for u < 2³¹), beyond that by plain division.
+    #[inline(always)]
+    pub fn div_rem(&self, x: i64) -> (i64, i64) {
+        if x.unsigned_abs() >= 1 << 29 {
+            return (x.div_euclid(self.d), x.rem_euclid(self.d));
+        }
+        let u = (x + self.k * self.d) as u64;
+        let q = (u * self.m) >> self.shift;
+        let r = u - q * self.d as u64;
+        (q as i64 - self.k, r as i64)
+    }
+}
+
 fn tile_count(colours: u32) -> u64 {
     (colours as u64).pow(4)
 }
@@ -375,4 +419,51 @@ pub fn fingerprint(dataset_id: &str, params: &AnalysisParams) -> u64 {
         params.candidates,
     );
     crate::hash::fnv1a64(text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FastDiv;
+    use proptest::prelude::*;
+
+    fn check(x: i64, d: i64) {
+        assert_eq!(
+            FastDiv::new(d as u32).div_rem(x),
+            (x.div_euclid(d), x.rem_euclid(d)),
+            "x {x} d {d}"
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn fast_division_is_euclidean(x in any::<i64>(), small in -100_000i64..100_000, d in 1i64..65_536) {
+            check(x, d);
+            check(small, d);
+            check(x >> 12, d);
+            check(x >> 35, d);
+        }
+    }
+
+    #[test]
+    fn fast_division_edges() {
+        for d in [1i64, 2, 3, 7, 33, 255, 256, 65_535] {
+            for base in [
+                0i64,
+                1 << 29,
+                -(1 << 29),
+                1 << 30,
+                -(1 << 30),
+                1 << 52,
+                -(1 << 52),
+                i64::MAX,
+                i64::MIN,
+                1 << 40,
+            ] {
+                for k in -3i64..=3 {
+                    check(base.saturating_add(k * d).saturating_add(k), d);
+                    check(base.saturating_add(k), d);
+                }
+            }
+        }
+    }
 }
