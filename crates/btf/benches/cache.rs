@@ -19,7 +19,7 @@ fn replay(b: &Btf, trace: &[Query]) {
 
 fn bench(c: &mut Criterion) {
     let size = open(1.0).width() as f32;
-    let n = if quick() { 2000 } else { 200_000 };
+    let n = if quick() { 2000 } else { 20_000 };
     let traces = [
         ("random", random_trace(n, size, 5)),
         (
@@ -61,9 +61,10 @@ fn bench(c: &mut Criterion) {
         }
     }
     let mut g = c.benchmark_group("cache_replay");
-    g.sample_size(10);
+    g.sample_size(10)
+        .measurement_time(std::time::Duration::from_secs(2));
     for (name, trace) in &traces {
-        let chunk = &trace[..trace.len().min(20_000)];
+        let chunk = &trace[..trace.len().min(5_000)];
         g.throughput(Throughput::Elements(chunk.len() as u64));
         for &f in &budgets {
             let b = open(f);

@@ -15,6 +15,39 @@ fn bench(c: &mut Criterion) {
         b.eval(q.x, q.y, q.wi, q.wo).unwrap();
     }
     b.cache().reset_stats();
+    let n = if quick() { 1000 } else { 2_000_000 };
+    println!(
+        "\nwarm-cache eval, one thread ({} texels, {} slices resident):",
+        b.width(),
+        b.stats().resident_bytes / b.source().slice_bytes()
+    );
+    // A working set that stays in the CPU caches: 16 direction pairs, texels within an 8×8 patch.
+    let hot: Vec<Query> = trace
+        .iter()
+        .take(16)
+        .enumerate()
+        .map(|(i, q)| Query {
+            x: 3.0 + (i % 8) as f32 * 0.7,
+            y: 5.0 + (i / 8) as f32,
+            ..*q
+        })
+        .collect();
+    for (name, t) in [("random", &trace), ("sweep", &sweep), ("hot", &hot)] {
+        let (wall, cpu) = per_call(n, |i| {
+            let q = &t[i % t.len()];
+            black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap());
+        });
+        let (ww, wc) = per_call(n, |i| {
+            let q = &t[i % t.len()];
+            black_box(b.weights(q.wi, q.wo));
+        });
+        let fmt = |c: Option<f64>| c.map(|c| format!("{c:.0}")).unwrap_or_else(|| "n/a".into());
+        println!(
+            "  {name:<7} eval {wall:>6.0} ns wall, {:>6} ns thread-CPU; weights only {ww:>5.0} ns wall, {:>5} ns CPU",
+            fmt(cpu),
+            fmt(wc)
+        );
+    }
     let mut g = c.benchmark_group("eval_warm");
     g.throughput(Throughput::Elements(1));
     let mut i = 0;
@@ -30,6 +63,14 @@ fn bench(c: &mut Criterion) {
         bn.iter(|| {
             let q = &sweep[k % sweep.len()];
             k += 1;
+            black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap())
+        })
+    });
+    let mut h = 0;
+    g.bench_function("eval_hot", |bn| {
+        bn.iter(|| {
+            let q = &hot[h & 15];
+            h += 1;
             black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap())
         })
     });

@@ -66,7 +66,8 @@ fn bench(c: &mut Criterion) {
         );
     }
     let mut g = c.benchmark_group("threads");
-    g.sample_size(10);
+    g.sample_size(10)
+        .measurement_time(std::time::Duration::from_secs(3));
     for (name, t) in &traces {
         g.throughput(Throughput::Elements(t.len() as u64));
         for (n, pool) in &pools {

@@ -118,13 +118,7 @@ impl SliceSet {
         let mut acc = [0.0f32; 3];
         for k in 0..self.n {
             if let Some(s) = &self.slices[k] {
-                let mut t = [0.0f32; 3];
-                for j in 0..4 {
-                    let v = s.texel_at(idx[j]);
-                    t[0] += bw[j] * v[0];
-                    t[1] += bw[j] * v[1];
-                    t[2] += bw[j] * v[2];
-                }
+                let t = s.taps4(&idx, &bw);
                 let wk = self.weights[k];
                 acc[0] += wk * t[0];
                 acc[1] += wk * t[1];

@@ -261,6 +261,32 @@ impl Slice {
         }
     }
 
+    /// Σ_j w[j] · texel at flat channel index idx[j]: the four bilinear taps, one dispatch on the storage.
+    #[inline(always)]
+    pub(crate) fn taps4(&self, idx: &[usize; 4], w: &[f32; 4]) -> [f32; 3] {
+        let mut t = [0.0f32; 3];
+        match &self.data {
+            SliceData::U8(v) => {
+                let lut = &*self.lut;
+                for j in 0..4 {
+                    let p = &v[idx[j]..idx[j] + 3];
+                    t[0] += w[j] * lut[p[0] as usize];
+                    t[1] += w[j] * lut[p[1] as usize];
+                    t[2] += w[j] * lut[p[2] as usize];
+                }
+            }
+            _ => {
+                for j in 0..4 {
+                    let p = self.texel_at(idx[j]);
+                    t[0] += w[j] * p[0];
+                    t[1] += w[j] * p[1];
+                    t[2] += w[j] * p[2];
+                }
+            }
+        }
+        t
+    }
+
     /// Mean linear RGB over all texels.
     pub fn mean(&self) -> Vec3 {
         let n = self.width as usize * self.height as usize;

@@ -147,3 +147,25 @@ pub fn sweep_trace(frames: usize, res: usize, size: f32) -> Vec<Query> {
 pub fn local(theta: f32, phi: f32) -> Vec3 {
     AzimuthConvention::BONN.from_dataset(Spherical::from_degrees(theta, phi).to_local())
 }
+
+/// CPU time of the calling thread in nanoseconds (Linux `/proc/thread-self/schedstat`), so that per-call
+/// figures do not count time the thread spent descheduled on a loaded machine. `None` elsewhere.
+pub fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Runs `f` `n` times and returns (wall ns per call, thread-CPU ns per call).
+pub fn per_call(n: usize, mut f: impl FnMut(usize)) -> (f64, Option<f64>) {
+    let c0 = thread_cpu_ns();
+    let t0 = std::time::Instant::now();
+    for i in 0..n {
+        f(i);
+    }
+    let wall = t0.elapsed().as_nanos() as f64 / n as f64;
+    let cpu = match (c0, thread_cpu_ns()) {
+        (Some(a), Some(b)) => Some((b - a) as f64 / n as f64),
+        _ => None,
+    };
+    (wall, cpu)
+}
