@@ -41,10 +41,20 @@ fn bench(c: &mut Criterion) {
             let q = &t[i % t.len()];
             black_box(b.weights(q.wi, q.wo));
         });
+        let mut scratch = None;
+        let (rw, rc) = per_call(n, |i| {
+            let q = &t[i % t.len()];
+            black_box(
+                b.prepare_reusing(&mut scratch, q.wi, q.wo)
+                    .unwrap()
+                    .map(|s| s.bilinear(q.x, q.y)),
+            );
+        });
         let fmt = |c: Option<f64>| c.map(|c| format!("{c:.0}")).unwrap_or_else(|| "n/a".into());
         println!(
-            "  {name:<7} eval {wall:>6.0} ns wall, {:>6} ns thread-CPU; weights only {ww:>5.0} ns wall, {:>5} ns CPU",
+            "  {name:<7} eval {wall:>6.0} ns wall, {:>6} ns thread-CPU; prepare_reusing+bilinear {rw:>6.0} ns wall, {:>6} ns CPU; weights only {ww:>5.0} ns wall, {:>5} ns CPU",
             fmt(cpu),
+            fmt(rc),
             fmt(wc)
         );
     }
@@ -64,6 +74,18 @@ fn bench(c: &mut Criterion) {
             let q = &sweep[k % sweep.len()];
             k += 1;
             black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap())
+        })
+    });
+    let mut scratch = None;
+    g.bench_function("eval_sweep_reusing", |bn| {
+        bn.iter(|| {
+            let q = &sweep[k % sweep.len()];
+            k += 1;
+            let v = b
+                .prepare_reusing(&mut scratch, q.wi, q.wo)
+                .unwrap()
+                .map(|s| s.bilinear(q.x, q.y));
+            black_box(v)
         })
     });
     let mut h = 0;

@@ -218,6 +218,46 @@ impl Btf {
         Ok(Some(set))
     }
 
+    /// [`Btf::prepare`], reusing the slices of the caller's previous set where the (light, view) pairs
+    /// repeat: those are moved over without touching the cache (no lock, no reference counting), the
+    /// others are fetched. Coherent queries (neighbouring pixels) mostly share all nine pairs. Reused
+    /// slices are not promoted in the LRU and are not counted as lookups. `scratch` ends up holding the
+    /// new set (or `None` below the horizon, which keeps nothing alive).
+    #[inline]
+    pub fn prepare_reusing<'s>(
+        &self,
+        scratch: &'s mut Option<SliceSet>,
+        wi_local: Vec3,
+        wo_local: Vec3,
+    ) -> Result<Option<&'s SliceSet>, BtfError> {
+        let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
+            *scratch = None;
+            return Ok(None);
+        };
+        let mut prev = scratch.take();
+        let mut set = SliceSet {
+            slices: Default::default(),
+            weights: [0.0; 9],
+            pairs: [(0, 0); 9],
+            n,
+            width: self.width,
+            height: self.height,
+        };
+        for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
+            let reused = prev.as_mut().and_then(|p| {
+                let j = (0..p.n).find(|&j| p.pairs[j] == (l, v) && p.slices[j].is_some())?;
+                p.slices[j].take()
+            });
+            set.slices[k] = Some(match reused {
+                Some(s) => s,
+                None => self.cache.get(l, v)?,
+            });
+            set.weights[k] = w;
+            set.pairs[k] = (l, v);
+        }
+        Ok(Some(scratch.insert(set)))
+    }
+
     /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`Btf::prepare`] + bilinear. Zero below
     /// the horizon. The value includes cos θ_i (DESIGN.md §3).
     #[inline]

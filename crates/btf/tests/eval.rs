@@ -215,3 +215,37 @@ fn nearest3_mode_and_small_budget() {
         .is_err()
     );
 }
+
+#[test]
+fn prepare_reusing_matches_prepare_and_skips_the_cache() {
+    let (d, _) = shared();
+    let b = Btf::open(&d.0, opts()).unwrap();
+    let mut scratch = None;
+    let mut reused_lookups = 0;
+    for k in 0..200 {
+        // Slowly moving directions, as neighbouring pixels give.
+        let (wi, wo) = (
+            local(10.0 + k as f32 * 0.2, 30.0 + k as f32 * 0.3),
+            local(40.0, 100.0 - k as f32 * 0.1),
+        );
+        let before = b.stats().lookups;
+        let a = b
+            .prepare_reusing(&mut scratch, wi, wo)
+            .unwrap()
+            .unwrap()
+            .bilinear(5.3, 7.9);
+        reused_lookups += (b.stats().lookups - before == 0) as u32;
+        let want = b.prepare(wi, wo).unwrap().unwrap().bilinear(5.3, 7.9);
+        assert_eq!(a, want);
+    }
+    assert!(
+        reused_lookups > 100,
+        "only {reused_lookups} of 200 queries reused every slice"
+    );
+    assert!(
+        b.prepare_reusing(&mut scratch, Vec3::new(0.0, 0.0, -1.0), Vec3::Z)
+            .unwrap()
+            .is_none()
+    );
+    assert!(scratch.is_none());
+}
