@@ -24,6 +24,9 @@ pub struct FeatureImage {
     pub data: Vec<f32>,
 }
 
+/// Largest feature magnitude accepted (its square summed over channels stays finite in f32).
+const MAX_FEATURE: f32 = 1e15;
+
 /// At most this many texels feed the covariance; the projection uses every texel.
 const MAX_COVARIANCE_SAMPLES: usize = 16_384;
 
@@ -69,10 +72,16 @@ impl FeatureImage {
                 self.channels
             )));
         }
-        if let Some(i) = self.data.iter().position(|v| !v.is_finite()) {
+        // Squared distances of larger values could overflow f32.
+        if let Some(i) = self
+            .data
+            .iter()
+            .position(|v| !v.is_finite() || v.abs() > MAX_FEATURE)
+        {
             let texel = i / self.channels;
             return Err(RollerError::InvalidFeatures(format!(
-                "feature value at texel ({}, {}) channel {} is not finite",
+                "feature value at texel ({}, {}) channel {} is not finite or exceeds 1e15 in magnitude; \
+                 normalise the features",
                 texel % self.width,
                 texel / self.width,
                 i % self.channels

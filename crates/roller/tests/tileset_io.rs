@@ -227,6 +227,16 @@ fn bad_input_is_an_error_not_a_panic() {
         data: vec![0.0, f32::NAN],
     };
     assert!(matches!(nan.validate(), Err(RollerError::InvalidFeatures(m)) if m.contains("(1, 0)")));
+    let huge = FeatureImage {
+        width: 2,
+        height: 1,
+        channels: 1,
+        data: vec![0.0, 1e20],
+    };
+    assert!(matches!(
+        huge.validate(),
+        Err(RollerError::InvalidFeatures(_))
+    ));
     let slices = vec![vec![[1.0f32; 3]; 16], vec![[1.0f32; 3]; 15]];
     assert!(
         matches!(FeatureImage::from_slices(4, 4, &slices, 2), Err(RollerError::InvalidFeatures(m)) if m.contains("slice 1"))
