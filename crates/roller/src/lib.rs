@@ -9,6 +9,40 @@
 //! sample texel with [`TileSet::lookup`]. Tiles are coordinate maps, so the same cut serves every
 //! slice by construction, and nothing is ever rotated or mirrored (that would change BTF
 //! azimuths).
+//!
+//! ```
+//! use roller::{AnalysisParams, FeatureImage, TileSet, analyze, fingerprint};
+//! # fn main() -> Result<(), roller::RollerError> {
+//! // Two 48×48 "slices" of a woven-looking sample (the caller decodes real ones through `btf`).
+//! let (w, h) = (48, 48);
+//! let slice = |gain: f32| -> Vec<[f32; 3]> {
+//!     (0..w * h)
+//!         .map(|p| {
+//!             let (x, y) = ((p % w) as f32, (p / w) as f32);
+//!             let v = 1.0 + 0.5 * (x * 0.7).sin() * (y * 0.5).cos() + 0.1 * ((p * 7919) % 13) as f32 / 13.0;
+//!             [gain * v, gain * v * 0.8, gain * v * 0.5]
+//!         })
+//!         .collect()
+//! };
+//! let features = FeatureImage::from_slices(w, h, &[slice(1.0), slice(0.3)], 4)?;
+//! let params = AnalysisParams { tiles: 2, ..Default::default() };
+//! let mut tiles = analyze(&features, &params)?;
+//! println!("tile {} px, seam cost {:.2}", tiles.report().tile_size, tiles.report().seam_cost);
+//!
+//! // Any integer texel of the enlarged texture, negative included, maps to a sample texel.
+//! let (sx, sy) = tiles.lookup(-123_456, 789);
+//! assert!(sx < 48 && sy < 48);
+//!
+//! // Cache on disk under a fingerprint of the dataset and parameters.
+//! let fp = fingerprint("my-dataset: 2 slices, 4 components", &params);
+//! tiles.set_fingerprint(fp);
+//! let path = std::env::temp_dir().join(format!("roller-doc-{}.tiles", std::process::id()));
+//! tiles.save(&path)?;
+//! assert_eq!(TileSet::load(&path, fp)?, tiles);
+//! # std::fs::remove_file(&path).ok();
+//! # Ok(())
+//! # }
+//! ```
 #![warn(missing_docs)]
 // Numeric kernels index several arrays by the same counter; iterator rewrites hide that.
 #![allow(clippy::needless_range_loop)]
