@@ -98,3 +98,58 @@ fn slices_of(base: &[f32], count: usize, seed: u64) -> Vec<Vec<[f32; 3]>> {
 pub fn d2(f: &FeatureImage, a: (u32, u32), b: (u32, u32)) -> f32 {
     f.distance2((a.0 as usize, a.1 as usize), (b.0 as usize, b.1 as usize))
 }
+
+/// A tiny synthetic BTF: a bumpy weave (period 12.3 texels, jittered) shaded Lambert +
+/// Blinn–Phong under `count` light directions spread over the hemisphere (frontal view).
+pub fn shaded_slices(w: usize, h: usize, count: usize, seed: u64) -> Vec<Vec<[f32; 3]>> {
+    let height = |x: usize, y: usize| -> f32 {
+        let period = 12.3f32;
+        let (fx, fy) = (x as f32 / period, y as f32 / period);
+        let (cx, cy) = (fx.floor() as i64, fy.floor() as i64);
+        let (ux, uy) = (fx - cx as f32, fy - cy as f32);
+        let warp = (std::f32::consts::PI * ux).sin();
+        let weft = (std::f32::consts::PI * uy).sin();
+        let over = (cx + cy).rem_euclid(2) == 0;
+        let jitter = 0.3
+            * noise(
+                seed,
+                (cx.rem_euclid(1 << 16) as u64) << 16 | cy.rem_euclid(1 << 16) as u64,
+            );
+        let base = if over {
+            warp * (0.6 + 0.4 * weft)
+        } else {
+            weft * (0.6 + 0.4 * warp)
+        };
+        2.0 * (base + jitter + 0.1 * noise(seed ^ 5, (y * w + x) as u64))
+    };
+    let hs: Vec<f32> = (0..w * h).map(|p| height(p % w, p / w)).collect();
+    (0..count)
+        .map(|k| {
+            let theta = (10.0 + 60.0 * (k as f32 + 0.5) / count as f32).to_radians();
+            let phi = 2.399_963 * k as f32;
+            let l = [
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            ];
+            let hv = {
+                let s = [l[0], l[1], l[2] + 1.0];
+                let n = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+                [s[0] / n, s[1] / n, s[2] / n]
+            };
+            (0..w * h)
+                .map(|p| {
+                    let (x, y) = (p % w, p / w);
+                    let gx = hs[y * w + (x + 1).min(w - 1)] - hs[y * w + x.saturating_sub(1)];
+                    let gy = hs[(y + 1).min(h - 1) * w + x] - hs[y.saturating_sub(1) * w + x];
+                    let len = (gx * gx + gy * gy + 1.0).sqrt();
+                    let n = [-gx / len, -gy / len, 1.0 / len];
+                    let ndl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+                    let ndh = (n[0] * hv[0] + n[1] * hv[1] + n[2] * hv[2]).max(0.0);
+                    let spec = 0.4 * ndh.powi(24);
+                    [0.6 * ndl + spec, 0.4 * ndl + spec, 0.25 * ndl + spec]
+                })
+                .collect()
+        })
+        .collect()
+}
