@@ -2,7 +2,21 @@
 //! memory-bounded slice cache, evaluation and a virtual gonioreflectometer (the sampler of Hatka & Haindl,
 //! "BTF Rendering in Blender", §2.1, §3.1, §3.2).
 //!
-//! Conventions (frame, azimuth origin, units, layout) follow `docs/DESIGN.md` §2–§6.
+//! Conventions (frame, azimuth origin, units, layout) follow `docs/DESIGN.md` §2–§6:
+//! directions point away from the surface, in the texture frame (t_u, t_v, n) of [`Frame`]; the dataset's
+//! azimuth convention (Bonn by default) is applied inside this crate; values include cos θ_i.
+//!
+//! ```no_run
+//! use btf::{Btf, BtfOptions, Frame};
+//! use glam::Vec3;
+//! # fn main() -> Result<(), btf::BtfError> {
+//! let b = Btf::open("wood/".as_ref(), BtfOptions { cache_budget: 512 << 20, ..Default::default() })?;
+//! let frame = Frame::from_uv_derivatives(Vec3::X, Vec3::Y, Vec3::Z).expect("non-degenerate UVs");
+//! let (to_light, to_eye) = (Vec3::new(0.3, 0.2, 1.0).normalize(), Vec3::Z);
+//! let rgb = b.eval(12.5, 40.5, frame.to_local(to_light), frame.to_local(to_eye))?;
+//! println!("B = {rgb}; {}", b.stats());
+//! # Ok(()) }
+//! ```
 #![warn(missing_docs)]
 
 pub mod cache;
