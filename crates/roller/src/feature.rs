@@ -242,18 +242,24 @@ impl FeatureImage {
             }
         }
         drop(rows);
+        // Blocked over samples so that one block of every dimension stays in cache while all
+        // pairs use it; each row of the upper triangle is owned by one task.
+        const BLOCK: usize = 512;
         let cov_rows: Vec<Vec<f64>> = (0..d)
             .into_par_iter()
             .map(|i| {
-                let a = &cols[i * ns..(i + 1) * ns];
-                (0..d)
-                    .map(|j| {
-                        if j < i {
-                            return 0.0;
-                        }
-                        dot_f32(a, &cols[j * ns..(j + 1) * ns]) / ns as f64
-                    })
-                    .collect()
+                let mut row = vec![0.0f64; d];
+                for start in (0..ns).step_by(BLOCK) {
+                    let end = (start + BLOCK).min(ns);
+                    let a = &cols[i * ns + start..i * ns + end];
+                    for j in i..d {
+                        row[j] += dot_f32(a, &cols[j * ns + start..j * ns + end]);
+                    }
+                }
+                for v in &mut row {
+                    *v /= ns as f64;
+                }
+                row
             })
             .collect();
         let mut cov = vec![0.0f64; d * d];
@@ -269,19 +275,36 @@ impl FeatureImage {
             .flat_map(|v| v.iter().map(|&x| x as f32))
             .collect();
         let mean32: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
+        // Per row: the centred, compressed values as a D × width block (one slice row after
+        // another, streaming each slice), then every component as a sum of scaled block rows,
+        // which vectorises along the row.
         let mut data = vec![0.0f32; texels * components];
         data.par_chunks_mut(width * components)
             .enumerate()
             .for_each(|(y, out_row)| {
-                let mut v = vec![0.0f32; d];
-                for x in 0..width {
-                    transformed(y * width + x, &mut v);
-                    for (vi, m) in v.iter_mut().zip(&mean32) {
-                        *vi -= m;
+                let mut block = vec![0.0f32; d * width];
+                for (k, slice) in slices.iter().enumerate() {
+                    let row = &slice.as_ref()[y * width..(y + 1) * width];
+                    for c in 0..3 {
+                        let dim = 3 * k + c;
+                        let dst = &mut block[dim * width..(dim + 1) * width];
+                        for (o, t) in dst.iter_mut().zip(row) {
+                            *o = (t[c].max(0.0) * inv_ref[k]).ln_1p() - mean32[dim];
+                        }
                     }
-                    for c in 0..components {
-                        out_row[x * components + c] =
-                            dot_f32(&v, &basis[c * d..(c + 1) * d]) as f32;
+                }
+                let mut acc = vec![0.0f32; width];
+                for c in 0..components {
+                    acc.fill(0.0);
+                    let u = &basis[c * d..(c + 1) * d];
+                    for (dim, &ud) in u.iter().enumerate() {
+                        let src = &block[dim * width..(dim + 1) * width];
+                        for (a, &b) in acc.iter_mut().zip(src) {
+                            *a += ud * b;
+                        }
+                    }
+                    for (x, &a) in acc.iter().enumerate() {
+                        out_row[x * components + c] = a;
                     }
                 }
             });
