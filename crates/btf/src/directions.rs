@@ -199,6 +199,8 @@ pub struct DirectionInterpolator {
     tris: Vec<Tri>,
     rim: Vec<RimEdge>,
     grid: Grid,
+    /// Per cell, the rim edges that can be nearest to a query in the cell.
+    rim_grid: Grid,
     /// When the set spans no spherical area (one direction, or all on one great circle): nearest direction.
     degenerate: bool,
 }
@@ -247,12 +249,14 @@ impl DirectionInterpolator {
             }
         }
         let grid = Self::build_grid(&dirs, &tris, mode, degenerate);
+        let rim_grid = Self::build_rim_grid(&dirs, &rim);
         DirectionInterpolator {
             mode,
             dirs,
             tris,
             rim,
             grid,
+            rim_grid,
             degenerate,
         }
     }
@@ -336,6 +340,32 @@ impl DirectionInterpolator {
         Grid { n, ranges, items }
     }
 
+    /// Per cell, the rim edges within (distance of the nearest edge to the cell centre) + 2 · cell radius of
+    /// the centre: by the triangle inequality every query in the cell finds its nearest edge among them.
+    fn build_rim_grid(dirs: &[Vec3], rim: &[RimEdge]) -> Grid {
+        let n = GRID;
+        let mut ranges = Vec::with_capacity(n * n);
+        let mut items = Vec::new();
+        for cy in 0..n {
+            for cx in 0..n {
+                let (cen, rad) = cell_cap(cx, cy, n);
+                let start = items.len() as u32;
+                let d: Vec<f32> = rim
+                    .iter()
+                    .map(|r| rim_projection(dirs, r, cen).0.clamp(-1.0, 1.0).acos())
+                    .collect();
+                let dmin = d.iter().copied().fold(f32::INFINITY, f32::min);
+                items.extend(
+                    (0..rim.len())
+                        .filter(|&i| d[i] <= dmin + 2.0 * rad + 1e-3)
+                        .map(|i| i as u32),
+                );
+                ranges.push((start, items.len() as u32 - start));
+            }
+        }
+        Grid { n, ranges, items }
+    }
+
     /// Interpolation weights for a unit query direction `p` in the dataset frame (z ≥ 0).
     ///
     /// Always three pairs; weights are ≥ 0 and sum to 1; at a measured direction the result is exactly
@@ -378,18 +408,8 @@ impl DirectionInterpolator {
     /// edge (or vertex). Continuous with the in-triangle weights on the boundary.
     fn rim_weights(&self, p: Vec3) -> Weights3 {
         let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
-        for r in &self.rim {
-            let (a, b) = (self.dirs[r.a as usize], self.dirs[r.b as usize]);
-            let q = p - r.m * r.m.dot(p);
-            let wa = q.cross(b).dot(r.m);
-            let wb = a.cross(q).dot(r.m);
-            let (score, w) = if wa >= 0.0 && wb >= 0.0 && wa + wb > 0.0 {
-                (q.length(), [(r.a, wa), (r.b, wb), (r.a, 0.0)])
-            } else if a.dot(p) >= b.dot(p) {
-                (a.dot(p), [(r.a, 1.0), (r.b, 0.0), (r.a, 0.0)])
-            } else {
-                (b.dot(p), [(r.b, 1.0), (r.a, 0.0), (r.b, 0.0)])
-            };
+        for &i in self.rim_grid.candidates(p) {
+            let (score, w) = rim_projection(&self.dirs, &self.rim[i as usize], p);
             if score > best.0 {
                 best = (score, w);
             }
@@ -439,6 +459,22 @@ impl DirectionInterpolator {
     }
 }
 
+/// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights).
+#[inline]
+fn rim_projection(dirs: &[Vec3], r: &RimEdge, p: Vec3) -> (f32, Weights3) {
+    let (a, b) = (dirs[r.a as usize], dirs[r.b as usize]);
+    let q = p - r.m * r.m.dot(p);
+    let wa = q.cross(b).dot(r.m);
+    let wb = a.cross(q).dot(r.m);
+    if wa >= 0.0 && wb >= 0.0 && wa + wb > 0.0 {
+        (q.length(), [(r.a, wa), (r.b, wb), (r.a, 0.0)])
+    } else if a.dot(p) >= b.dot(p) {
+        (a.dot(p), [(r.a, 1.0), (r.b, 0.0), (r.a, 0.0)])
+    } else {
+        (b.dot(p), [(r.b, 1.0), (r.a, 0.0), (r.b, 0.0)])
+    }
+}
+
 /// Clamps, normalises and snaps negligible weights to zero.
 #[inline]
 fn finish(mut w: Weights3) -> Weights3 {
@@ -451,15 +487,17 @@ fn finish(mut w: Weights3) -> Weights3 {
         return [(w[0].0, 1.0), (w[1].0, 0.0), (w[2].0, 0.0)];
     }
     let mut s2 = 0.0;
+    let inv = 1.0 / s;
     for x in &mut w {
-        x.1 /= s;
+        x.1 *= inv;
         if x.1 < SNAP {
             x.1 = 0.0;
         }
         s2 += x.1;
     }
+    let inv2 = 1.0 / s2;
     for x in &mut w {
-        x.1 /= s2;
+        x.1 *= inv2;
     }
     // Dominant weight first, so a measured direction reads (i, 1), (_, 0), (_, 0).
     if w[1].1 > w[0].1 {
@@ -636,6 +674,17 @@ mod tests {
             for g in got {
                 prop_assert!(g >= all[2] - 1e-6);
             }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn rim_grid_finds_the_nearest_edge(th in 60.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3) {
+            let it = interp(k, Interpolation::Delaunay);
+            let p = dir(th, ph);
+            let best = it.rim.iter().map(|r| rim_projection(&it.dirs, r, p).0).fold(f32::NEG_INFINITY, f32::max);
+            let got = it.rim_grid.candidates(p).iter().map(|&i| rim_projection(&it.dirs, &it.rim[i as usize], p).0).fold(f32::NEG_INFINITY, f32::max);
+            prop_assert!(got >= best - 1e-6);
         }
     }
 
