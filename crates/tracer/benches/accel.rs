@@ -1,7 +1,9 @@
-//! BVH build time and single-thread closest-hit / shadow-ray throughput on a generated scene of
+//! BVH build time and single-thread closest-hit / shadow-ray throughput on generated scenes of
 //! 1000 UV spheres (~0.96 M triangles) with incoherent rays: random origins inside the scene's
-//! bounds, uniformly random directions. Criterion reports the throughput in elements (rays) per
-//! second.
+//! bounds, uniformly random directions. Two layouts: `scattered` (random centres in a 100³ box,
+//! radii 1–4: sparse, long rays, ~1/3 of the rays escape) and `grid` (10×10×10 spheres of radius 1
+//! spaced 2.5 apart: dense, short rays). Criterion reports the throughput in elements (rays) per
+//! second; the hit fraction of each layout is printed once.
 //!
 //! Run: `cargo bench -p tracer --bench accel` (`-- --test` for a quick smoke run).
 
@@ -18,12 +20,38 @@ const RINGS: u32 = 16;
 const RAYS: usize = 200_000;
 const EXTENT: f32 = 50.0;
 
-fn spheres() -> Vec<[Vec3; 3]> {
-    let mut s = Sampler::new(2024, 0, 0);
+/// Sphere centres and radii of a layout, and the half-extent of its bounds.
+fn layout(grid: bool) -> (Vec<(Vec3, f32)>, f32) {
+    if grid {
+        let n = 10;
+        let spacing = 2.5;
+        let half = (n as f32 - 1.0) * spacing / 2.0;
+        let centres = (0..n * n * n)
+            .map(|i| {
+                let (x, y, z) = (i % n, (i / n) % n, i / (n * n));
+                (
+                    Vec3::new(x as f32, y as f32, z as f32) * spacing - Vec3::splat(half),
+                    1.0,
+                )
+            })
+            .collect();
+        (centres, half + 1.0)
+    } else {
+        let mut s = Sampler::new(2024, 0, 0);
+        let centres = (0..SPHERES)
+            .map(|_| {
+                let c = (Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE)
+                    * EXTENT;
+                (c, 1.0 + 3.0 * s.next_f32())
+            })
+            .collect();
+        (centres, EXTENT)
+    }
+}
+
+fn spheres(centres: &[(Vec3, f32)]) -> Vec<[Vec3; 3]> {
     let mut tris = Vec::new();
-    for _ in 0..SPHERES {
-        let c = (Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE) * EXTENT;
-        let r = 1.0 + 3.0 * s.next_f32();
+    for &(c, r) in centres {
         let p = |ring: u32, seg: u32| {
             let theta = std::f32::consts::PI * ring as f32 / RINGS as f32;
             let phi = 2.0 * std::f32::consts::PI * seg as f32 / SEGMENTS as f32;
@@ -53,26 +81,34 @@ fn spheres() -> Vec<[Vec3; 3]> {
     tris
 }
 
-fn rays() -> Vec<(Vec3, Vec3)> {
+fn rays(extent: f32) -> Vec<(Vec3, Vec3)> {
     let mut s = Sampler::new(7, 0, 0);
     (0..RAYS)
         .map(|_| {
             let o =
-                (Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE) * EXTENT;
+                (Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE) * extent;
             (o, uniform_sphere(s.next_2d()))
         })
         .collect()
 }
 
 fn bench(c: &mut Criterion) {
-    let tris = spheres();
-    let rays = rays();
+    for grid in [false, true] {
+        bench_layout(c, grid);
+    }
+}
+
+fn bench_layout(c: &mut Criterion, grid: bool) {
+    let (centres, extent) = layout(grid);
+    let tris = spheres(&centres);
+    let rays = rays(extent);
+    let name = if grid { "grid" } else { "scattered" };
     // Single-threaded build, to compare per-thread figures (obvhs builds in parallel otherwise).
     let one_thread = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("thread pool");
-    let mut g = c.benchmark_group(format!("accel/{}k_tris", tris.len() / 1000));
+    let mut g = c.benchmark_group(format!("accel/{name}_{}k_tris", tris.len() / 1000));
     g.sample_size(10);
     g.throughput(Throughput::Elements(tris.len() as u64));
     g.bench_function("build_1_thread", |b| {
@@ -82,6 +118,15 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(Accel::build(&tris)))
     });
     let accel = Accel::build(&tris);
+    let hits = rays
+        .iter()
+        .filter(|&&(o, d)| accel.closest(o, d, 0.0, f32::INFINITY).is_some())
+        .count();
+    println!(
+        "{name}: {} triangles, {:.1} % of the rays hit",
+        tris.len(),
+        100.0 * hits as f64 / rays.len() as f64
+    );
     g.throughput(Throughput::Elements(rays.len() as u64));
     g.bench_function("closest_hit_1_thread", |b| {
         b.iter(|| {
