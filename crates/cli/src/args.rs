@@ -22,9 +22,92 @@ pub struct Cli {
     pub render: RenderArgs,
 }
 
-/// Subcommands. `info DIR`, `roll DIR` and `synth OUT_DIR` land here, each in its own file.
+/// Subcommands, each in its own file.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Describe a BTF dataset: directions, slice size, encoding, sizes on disk and decoded.
+    Info(crate::info::InfoArgs),
+    /// Run the BTF Roller analysis and write a preview of the enlarged texture.
+    Roll(crate::roll::RollArgs),
+    /// Measure a procedural material with a virtual gonioreflectometer (writes a UBO2003 folder).
+    Synth(crate::synth::SynthArgs),
+}
+
+/// Parses a byte count with an optional K/M/G suffix (powers of 1024), e.g. `512M`.
+pub fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (num, mult) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let m: u64 = match c.to_ascii_uppercase() {
+                'K' => 1 << 10,
+                'M' => 1 << 20,
+                'G' => 1 << 30,
+                'T' => 1 << 40,
+                'B' => 1,
+                _ => {
+                    return Err(format!(
+                        "{s}: unknown size suffix {c:?}; use K, M or G, e.g. 512M"
+                    ));
+                }
+            };
+            (&t[..i], m)
+        }
+        _ => (t, 1),
+    };
+    let value: f64 = num.trim().parse().map_err(|_| {
+        format!("{s}: not a size; write bytes with an optional K/M/G suffix, e.g. 512M")
+    })?;
+    if !value.is_finite() || value < 0.0 {
+        return Err(format!(
+            "{s}: a size must be a non-negative number, e.g. 512M"
+        ));
+    }
+    let bytes = value * mult as f64;
+    if bytes > u64::MAX as f64 / 2.0 {
+        return Err(format!("{s}: that size is too large"));
+    }
+    Ok(bytes as u64)
+}
+
+/// Parses `WxH` (or a single number for a square).
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let parse = |p: &str| {
+        p.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&v| (1..=1 << 20).contains(&v))
+            .ok_or_else(|| format!("{s}: write the texture size as WxH in texels, e.g. 1024x1024"))
+    };
+    match s.split_once(['x', 'X', '*']) {
+        Some((w, h)) => Ok((parse(w)?, parse(h)?)),
+        None => {
+            let v = parse(s)?;
+            Ok((v, v))
+        }
+    }
+}
+
+/// What `--aov` writes instead of the rendered image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum AovArg {
+    /// θ_i, φ_i, θ_v, φ_v in texture space as four false-colour panels (the paper's Fig. 5).
+    Angles,
+    /// TEXCOORD_0 as red/green (fractional part).
+    Uv,
+    /// Shading normal, mapped from [−1, 1] to [0, 1].
+    Normal,
+    /// Surface albedo (base colour, or the BTF's mean reflectance).
+    Albedo,
+}
+
+/// `--btf-interp`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum InterpArg {
+    /// The triangle of a spherical Delaunay triangulation (continuous weights).
+    Delaunay,
+    /// The paper's rule: the three nearest measured directions.
+    Nearest3,
+}
 
 /// `btf-trace SCENE [options]`.
 #[derive(Debug, Args)]
@@ -60,6 +143,42 @@ pub struct RenderArgs {
     /// [default: black when the scene has lights, else 1,1,1].
     #[arg(long, value_name = "R,G,B|FILE.exr")]
     pub env: Option<String>,
+    /// BTF dataset for every material (`DIR`) or for the glTF material of that name
+    /// (`MATERIAL=DIR`); repeatable. Materials may also name one in glTF extras {"btf": "dir"}.
+    #[arg(long, value_name = "[MATERIAL=]DIR")]
+    pub btf: Vec<tracer::btf_assign::BtfAssignment>,
+    /// Slice-cache budget in bytes (K/M/G suffix), shared by all BTF datasets.
+    #[arg(long = "btf-cache", value_name = "SIZE", default_value = "512M", value_parser = parse_bytes)]
+    pub btf_cache: u64,
+    /// Distinct toroidal source tiles for the Wang-tile enlargement; 0 = no synthesis.
+    #[arg(long = "btf-tiles", value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u32).range(0..=6))]
+    pub btf_tiles: u32,
+    /// Tile side in texels; 0 = detect from the sample.
+    #[arg(long = "btf-tile-size", value_name = "PX", default_value_t = 0)]
+    pub btf_tile_size: u32,
+    /// Size of the enlarged BTF texture spanning UV [0,1]², e.g. 1024x1024
+    /// [default: the sample's size with --btf-tiles 0, else 4× it].
+    #[arg(long = "btf-size", value_name = "WxH", value_parser = parse_size)]
+    pub btf_size: Option<(u32, u32)>,
+    /// Interpolation between measured directions.
+    #[arg(long = "btf-interp", value_enum, default_value = "delaunay")]
+    pub btf_interp: InterpArg,
+    /// Folder for cached tile sets [default: next to each dataset, else the user cache folder].
+    #[arg(long = "btf-tile-cache", value_name = "DIR")]
+    pub btf_tile_cache: Option<std::path::PathBuf>,
+    /// No slice loading while rendering: BTF materials show their mean colour.
+    #[arg(long, conflicts_with = "smooth")]
+    pub preview: bool,
+    /// BTF materials as smooth textures (the slice nearest to frontal light and view), for
+    /// BTF-versus-smooth comparisons.
+    #[arg(long)]
+    pub smooth: bool,
+    /// Write an arbitrary output variable instead of the rendered image.
+    #[arg(long, value_enum)]
+    pub aov: Option<AovArg>,
+    /// Sample every pixel at its centre (no jitter): for exactness tests and AOVs.
+    #[arg(long = "no-pixel-jitter")]
+    pub no_pixel_jitter: bool,
 }
 
 #[cfg(test)]
@@ -94,5 +213,55 @@ mod tests {
         assert_eq!(c.render.camera.as_deref(), Some("1"));
         assert!(Cli::try_parse_from(["btf-trace"]).is_err());
         assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--spp", "0"]).is_err());
+    }
+
+    #[test]
+    fn btf_flags() {
+        let c = Cli::try_parse_from([
+            "btf-trace",
+            "s.gltf",
+            "--btf",
+            "wood/",
+            "--btf",
+            "sofa=corduroy",
+            "--btf-cache",
+            "64M",
+            "--btf-tiles",
+            "0",
+            "--btf-size",
+            "512x256",
+            "--btf-interp",
+            "nearest3",
+            "--smooth",
+        ])
+        .unwrap();
+        assert_eq!(c.render.btf.len(), 2);
+        assert_eq!(c.render.btf[1].material.as_deref(), Some("sofa"));
+        assert_eq!(c.render.btf_cache, 64 << 20);
+        assert_eq!(c.render.btf_size, Some((512, 256)));
+        assert_eq!(c.render.btf_interp, InterpArg::Nearest3);
+        assert!(c.render.smooth);
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--preview", "--smooth"]).is_err());
+        assert!(
+            Cli::try_parse_from(["btf-trace", "info", "dir"])
+                .unwrap()
+                .command
+                .is_some()
+        );
+    }
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_bytes("512M").unwrap(), 512 << 20);
+        assert_eq!(parse_bytes("1.5G").unwrap(), 3 << 29);
+        assert_eq!(parse_bytes("100").unwrap(), 100);
+        assert_eq!(parse_bytes("8k").unwrap(), 8192);
+        assert!(parse_bytes("12Q").is_err());
+        assert!(parse_bytes("-1M").is_err());
+        assert!(parse_bytes("lots").is_err());
+        assert_eq!(parse_size("1024x512").unwrap(), (1024, 512));
+        assert_eq!(parse_size("256").unwrap(), (256, 256));
+        assert!(parse_size("0x5").is_err());
+        assert!(parse_size("axb").is_err());
     }
 }

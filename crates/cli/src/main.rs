@@ -5,7 +5,11 @@
 //! and exit with status 2.
 
 mod args;
+mod info;
+mod memory;
 mod render;
+mod roll;
+mod synth;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -13,7 +17,11 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
     let result = match cli.command {
-        Some(command) => match command {},
+        Some(command) => match command {
+            args::Command::Info(a) => info::run(&a),
+            args::Command::Roll(a) => roll::run(&a),
+            args::Command::Synth(a) => synth::run(&a),
+        },
         None => render::run(cli.render),
     };
     match result {

@@ -1,11 +1,19 @@
 //! The render command: load, render with a progress bar, write, summarise.
 
-use crate::args::RenderArgs;
+use crate::args::{AovArg, InterpArg, RenderArgs};
+use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
 use anyhow::{Context, Result, bail};
+use btf::Interpolation;
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use tracer::aov::{Aov, render_aov};
+use tracer::btf_assign::{BtfSettings, assign_btfs};
+use tracer::btf_material::BtfMode;
+use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
 use tracer::image_io::{OutputFormat, read_exr_rgb, write_image};
 use tracer::render::select_camera;
@@ -44,18 +52,72 @@ fn scene_has_light(scene: &Scene) -> bool {
             .any(|m| m.emission_scale(&scene.images) != Vec3::ZERO)
 }
 
+/// Checks that the output can be written before any time is spent: its folder exists and is a
+/// folder, and the path is not itself a folder.
+fn check_output(path: &Path) -> Result<()> {
+    OutputFormat::from_path(path)?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "{}: the output folder {} does not exist; create it or choose another -o path",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        bail!(
+            "{}: is a folder; give an image file name such as render.exr",
+            path.display()
+        );
+    }
+    let meta = std::fs::metadata(&dir)
+        .with_context(|| format!("{}: cannot inspect the output folder", dir.display()))?;
+    if meta.permissions().readonly() {
+        bail!(
+            "{}: the output folder is read-only; choose a writable -o path",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Appends `_suffix` to the file stem: `out.png` → `out_theta_i.png`.
+fn with_suffix(path: &Path, suffix: &str) -> std::path::PathBuf {
+    if suffix.is_empty() {
+        return path.to_path_buf();
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}_{suffix}.{ext}"))
+}
+
 /// Runs `btf-trace SCENE [options]`.
 pub fn run(args: RenderArgs) -> Result<()> {
     let Some(scene_path) = args.scene.as_deref() else {
         bail!("no scene given: btf-trace SCENE.gltf|.glb [options] (see --help)");
     };
-    // Check the output name before spending time on loading and rendering.
-    OutputFormat::from_path(&args.output)?;
+    // Check the output and options before spending time on loading and rendering.
+    check_output(&args.output)?;
+    if args.spp > MAX_SPP {
+        bail!(
+            "--spp {}: more than {MAX_SPP} samples per pixel is not a render that ends; use fewer",
+            args.spp
+        );
+    }
     let env = match args.env.as_deref() {
         Some(s) => Some(parse_env(s)?),
         None => None,
     };
-    let scene = tracer::loader::load_gltf(scene_path)?;
+    let mut scene = tracer::loader::load_gltf(scene_path)?;
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", scene_path.display());
     }
@@ -83,6 +145,93 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ((args.width as f32 / aspect).round() as u32).clamp(1, 65536)
         }
     };
+
+    // The memory guard: the film and the BTF caches are the parts that scale with the options.
+    let estimate = MemoryEstimate {
+        film: MemoryEstimate::film_bytes(args.width, height),
+        btf_caches: if args.btf.is_empty() && scene.btf_hints.is_empty() {
+            0
+        } else {
+            args.btf_cache
+        },
+        scene: MemoryEstimate::scene_bytes(scene_path),
+    };
+    if let Some(avail) = available_bytes()
+        && estimate.total() > avail
+    {
+        bail!(
+            "this render needs about {} (film {} for {}x{}, BTF cache {}, scene {}) but only {} is available; \
+             lower --width/--height or --btf-cache",
+            human_bytes(estimate.total()),
+            human_bytes(estimate.film),
+            args.width,
+            height,
+            human_bytes(estimate.btf_caches),
+            human_bytes(estimate.scene),
+            human_bytes(avail)
+        );
+    }
+
+    let btf_settings = BtfSettings {
+        cache_budget: args.btf_cache,
+        interpolation: match args.btf_interp {
+            InterpArg::Delaunay => Interpolation::Delaunay,
+            InterpArg::Nearest3 => Interpolation::Nearest3,
+        },
+        tiles: TileOptions {
+            tiles: args.btf_tiles,
+            tile_size: args.btf_tile_size,
+            seed: args.seed,
+            cache_dir: args.btf_tile_cache.clone(),
+        },
+        size: args.btf_size,
+        mode: if args.preview {
+            BtfMode::Preview
+        } else if args.smooth {
+            BtfMode::Smooth
+        } else {
+            BtfMode::Full
+        },
+    };
+    let assigned = assign_btfs(&mut scene, &args.btf, &btf_settings)?;
+    for a in &assigned {
+        let m = &a.material;
+        let tiles = match &a.tiles {
+            TileOrigin::Identity => "no synthesis".to_string(),
+            TileOrigin::Cached(p) => format!("tile set from {}", p.display()),
+            TileOrigin::Analysed { analysis, .. } => format!(
+                "tile set analysed in {:.2} s ({}×{} tiles, seam cost {:.3})",
+                analysis.as_secs_f64(),
+                m.tiles.tile_width(),
+                m.tiles.tile_height(),
+                m.tiles.report().seam_cost
+            ),
+        };
+        eprintln!(
+            "btf: {} ← {} ({}×{} sample, {} lights × {} views, texture {}×{}, {tiles}, {:?})",
+            a.slots.join(", "),
+            m.dir.display(),
+            m.btf.width(),
+            m.btf.height(),
+            m.btf.source().lights().len(),
+            m.btf.source().views().len(),
+            m.size.0,
+            m.size.1,
+            m.mode,
+        );
+    }
+
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // A second handler cannot be installed (tests call run twice in one process): ignore that.
+        let _ = ctrlc::set_handler(move || {
+            if c.swap(true, Ordering::SeqCst) {
+                // Second signal: the user means it.
+                std::process::exit(130);
+            }
+        });
+    }
     let settings = RenderSettings {
         width: args.width,
         height,
@@ -93,7 +242,31 @@ pub fn run(args: RenderArgs) -> Result<()> {
         camera,
         environment,
         tile_size: 16,
+        pixel_jitter: !args.no_pixel_jitter,
+        cancel: Some(cancel.clone()),
     };
+
+    if let Some(aov) = args.aov {
+        let which = match aov {
+            AovArg::Angles => Aov::Angles,
+            AovArg::Uv => Aov::Uv,
+            AovArg::Normal => Aov::Normal,
+            AovArg::Albedo => Aov::Albedo,
+        };
+        for (suffix, film) in render_aov(&scene, &settings, which)? {
+            let out = with_suffix(&args.output, &suffix);
+            write_image(&film, &out)
+                .with_context(|| format!("could not save {}", out.display()))?;
+            println!(
+                "{}: {:?} AOV {}x{}",
+                out.display(),
+                aov,
+                settings.width,
+                settings.height
+            );
+        }
+        return Ok(());
+    }
 
     let bar = if std::io::stderr().is_terminal() {
         let pb =
@@ -117,10 +290,37 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(pb) = &bar {
         pb.finish_and_clear();
     }
+    // A slice that failed to decode mid-render (a corrupt file the validation could not see)
+    // makes the image wrong: say which, and keep any earlier output untouched.
+    for a in &assigned {
+        if let Some(e) = a.material.take_error() {
+            bail!("{e} (while rendering; nothing was written)");
+        }
+    }
     write_image(&rendered.film, &args.output)
         .with_context(|| format!("rendered, but could not save {}", args.output.display()))?;
-    let s = rendered.stats;
+    let s = &rendered.stats;
     let secs = s.render_time.as_secs_f64().max(1e-9);
+    if rendered.interrupted {
+        let min = rendered.sample_counts.iter().min().copied().unwrap_or(0);
+        let max = rendered.sample_counts.iter().max().copied().unwrap_or(0);
+        bail!(
+            "interrupted after {:.1} s: wrote the image so far to {} ({min}–{max} of {} samples per pixel, each pixel averaged over its own)",
+            secs,
+            args.output.display(),
+            settings.spp
+        );
+    }
+    for a in &assigned {
+        let st = a.material.btf.stats();
+        let (t, calls) = a.material.eval_time();
+        println!(
+            "btf {}: {} evaluations, {:.2} s in BTF evaluation (summed over threads); cache: {st}",
+            a.material.dir.display(),
+            calls,
+            t.as_secs_f64(),
+        );
+    }
     println!(
         "{}: {}x{} at {} spp in {:.2} s (+{:.2} s setup, {} threads): {:.2} M samples/s, {:.2} M rays/s, camera {}",
         args.output.display(),
@@ -136,6 +336,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     );
     Ok(())
 }
+
+/// More samples than this cannot finish on any machine we know of.
+const MAX_SPP: u32 = 1 << 20;
 
 #[cfg(test)]
 mod tests {

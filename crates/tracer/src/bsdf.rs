@@ -8,6 +8,7 @@
 //! texel value as it is. `sample` returns the same quantity for the sampled direction with its
 //! solid-angle pdf; the path throughput is multiplied by `f / pdf`.
 
+use crate::btf_material::BtfBsdf;
 use crate::frame::Frame;
 use crate::microfacet::{Ggx, reflect};
 use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
@@ -199,14 +200,15 @@ impl Bxdf for Lambert {
     }
 }
 
-/// The reflectance models a surface can have. Issue 5 adds `Btf(..)` here: a measured BTF
-/// evaluated in the texture frame carried by [`Bsdf::frame`].
-#[derive(Clone, Copy, Debug)]
+/// The reflectance models a surface can have.
+#[derive(Clone, Debug)]
 pub enum BsdfModel {
     /// glTF metallic-roughness.
     Gltf(GltfBrdf),
     /// Pure Lambertian.
     Lambert(Lambert),
+    /// A measured BTF evaluated in the texture frame carried by [`Bsdf::frame`].
+    Btf(BtfBsdf),
 }
 
 impl Bxdf for BsdfModel {
@@ -214,18 +216,21 @@ impl Bxdf for BsdfModel {
         match self {
             BsdfModel::Gltf(b) => b.eval(wo, wi),
             BsdfModel::Lambert(b) => b.eval(wo, wi),
+            BsdfModel::Btf(b) => b.eval(wo, wi),
         }
     }
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         match self {
             BsdfModel::Gltf(b) => b.sample(wo, u, uc),
             BsdfModel::Lambert(b) => b.sample(wo, u, uc),
+            BsdfModel::Btf(b) => b.sample(wo, u, uc),
         }
     }
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match self {
             BsdfModel::Gltf(b) => b.pdf(wo, wi),
             BsdfModel::Lambert(b) => b.pdf(wo, wi),
+            BsdfModel::Btf(b) => b.pdf(wo, wi),
         }
     }
 }
@@ -233,7 +238,7 @@ impl Bxdf for BsdfModel {
 /// A reflectance model placed on a surface: world-space wrapper around a [`BsdfModel`] with its
 /// shading frame and the geometric normal (oriented toward the viewer) that rules out light
 /// leaking through the surface when shading normals bend.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Bsdf {
     /// The shading frame (the texture frame of DESIGN.md §2 with the shading normal as n).
     pub frame: Frame,

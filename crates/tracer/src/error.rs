@@ -64,6 +64,12 @@ pub enum TracerError {
     /// The render settings are inconsistent with the scene.
     #[error("{0}")]
     Settings(String),
+    /// A BTF dataset could not be opened or read.
+    #[error(transparent)]
+    Btf(#[from] btf::BtfError),
+    /// The Roller analysis failed.
+    #[error(transparent)]
+    Roller(#[from] roller::RollerError),
 }
 
 /// Shorthand for results of this crate.

@@ -11,7 +11,11 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod aov;
 pub mod bsdf;
+pub mod btf_assign;
+pub mod btf_material;
+pub mod btf_tiles;
 pub mod camera;
 pub mod distribution;
 pub mod env;

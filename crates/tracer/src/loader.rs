@@ -78,9 +78,12 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
     for img in images {
         b.add_image(img);
     }
-    let materials: Vec<MaterialSlot> = doc.materials().map(convert_material).collect();
-    for m in materials {
-        b.add_material(m);
+    for m in doc.materials() {
+        let hint = btf_hint(&m, path)?;
+        let slot = b.add_material(convert_material(m));
+        if let Some(dir) = hint {
+            b.add_btf_hint(slot, dir);
+        }
     }
     // The glTF default material, for primitives without one.
     let default_material = b.add_material(MaterialSlot {
@@ -288,6 +291,32 @@ fn texture_ref(
 fn info_ref(info: gltf::texture::Info, srgb: bool) -> Option<TextureRef> {
     let ext = info.extension_value("KHR_texture_transform").cloned();
     texture_ref(info.texture(), info.tex_coord(), ext.as_ref(), srgb)
+}
+
+/// The BTF dataset a material names in its `extras` (`{"btf": "relative/dir"}`), if any.
+fn btf_hint(m: &gltf::Material, path: &Path) -> Result<Option<String>> {
+    let Some(raw) = m.extras() else {
+        return Ok(None);
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(raw.get()).map_err(|e| TracerError::Scene {
+            path: path.to_path_buf(),
+            message: format!(
+                "material {}: unreadable extras: {e}",
+                m.name().unwrap_or("unnamed")
+            ),
+        })?;
+    match value.get("btf") {
+        None => Ok(None),
+        Some(serde_json::Value::String(s)) => Ok(Some(s.clone())),
+        Some(other) => Err(TracerError::Scene {
+            path: path.to_path_buf(),
+            message: format!(
+                "material {}: extras.btf is {other}, expected a folder path string such as \"btf/wood\"",
+                m.name().unwrap_or("unnamed")
+            ),
+        }),
+    }
 }
 
 fn convert_material(m: gltf::Material) -> MaterialSlot {
@@ -536,7 +565,7 @@ impl LoadCtx<'_> {
             tangents,
             indices: tris,
         };
-        self.builder.add_mesh(&data, material);
+        self.builder.add_named_mesh(&mesh_name, &data, material);
     }
 }
 

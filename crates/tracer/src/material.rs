@@ -1,15 +1,16 @@
 //! Materials: what a surface point reflects and emits.
 //!
-//! [`Material`] is an enum so the hot path dispatches without virtual calls. Issue 5 adds a
-//! `Btf(..)` variant next to [`Material::Pbr`]: it will turn a [`SurfaceInteraction`] (UV, texture
-//! frame from dP/du, dP/dv or TANGENT, shading normal) into a [`BsdfModel`] evaluated in that
-//! frame.
+//! [`Material`] is an enum so the hot path dispatches without virtual calls. [`Material::Btf`]
+//! turns a [`SurfaceInteraction`] (UV, texture frame from dP/du, dP/dv or TANGENT, shading
+//! normal) into a measured BTF evaluated in that frame.
 
 use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert};
+use crate::btf_material::{BtfBsdf, BtfMaterial};
 use crate::frame::Frame;
 use crate::interaction::SurfaceInteraction;
 use crate::texture::{Image, TextureRef};
 use glam::{Vec3, Vec4};
+use std::sync::Arc;
 
 /// glTF 2.0 metallic-roughness material.
 #[derive(Clone, Debug)]
@@ -78,7 +79,8 @@ pub enum Material {
         /// Emitted radiance.
         emission: Vec3,
     },
-    // Btf(BtfMaterial) — issue 5.
+    /// A measured BTF (emits nothing).
+    Btf(Arc<BtfMaterial>),
 }
 
 /// A material as the scene holds it: the model plus glTF's per-material flags.
@@ -112,6 +114,7 @@ impl MaterialSlot {
                 m.emissive * t
             }
             Material::Lambert { emission, .. } => *emission,
+            Material::Btf(_) => Vec3::ZERO,
         }
     }
 }
@@ -136,6 +139,7 @@ impl Material {
                 m.emissive * t
             }
             Material::Lambert { emission, .. } => *emission,
+            Material::Btf(_) => Vec3::ZERO,
         }
     }
 
@@ -172,6 +176,14 @@ impl Material {
                 frame: si.frame,
                 ng: si.ng,
                 model: BsdfModel::Lambert(Lambert { albedo: *albedo }),
+            },
+            Material::Btf(m) => Bsdf {
+                frame: si.frame,
+                ng: si.ng,
+                model: BsdfModel::Btf(BtfBsdf {
+                    material: m.clone(),
+                    uv: si.uv[0],
+                }),
             },
         }
     }

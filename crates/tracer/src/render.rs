@@ -63,6 +63,12 @@ pub struct RenderSettings {
     pub environment: Environment,
     /// Tile edge in pixels.
     pub tile_size: u32,
+    /// Spread each pixel's samples over its square (box filter); `false` samples pixel centres,
+    /// which exactness tests and AOVs need.
+    pub pixel_jitter: bool,
+    /// Set from another thread (a signal handler) to stop early: the samples taken so far are
+    /// kept, each pixel divided by its own count, and [`Rendered::interrupted`] is set.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for RenderSettings {
@@ -77,6 +83,8 @@ impl Default for RenderSettings {
             camera: CameraSelect::Default,
             environment: Environment::default(),
             tile_size: 16,
+            pixel_jitter: true,
+            cancel: None,
         }
     }
 }
@@ -114,6 +122,25 @@ pub struct Rendered {
     pub stats: RenderStats,
     /// The camera used (its name, or "auto").
     pub camera: CameraDesc,
+    /// True when [`RenderSettings::cancel`] stopped the render before all samples were taken.
+    pub interrupted: bool,
+    /// Samples taken per pixel (row-major); all equal `spp` unless interrupted.
+    pub sample_counts: Vec<u32>,
+}
+
+/// Samples per pixel of each wave: the image is refined in passes so that an interrupted render
+/// is a whole, noisier picture rather than finished tiles beside black ones, while each tile still
+/// takes many samples in a row (neighbouring pixels then reuse the same BTF slices).
+fn waves(spp: u32) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    let (mut start, mut size) = (0u32, 1u32);
+    while start < spp {
+        let n = size.min(spp - start);
+        out.push((start, start + n));
+        start += n;
+        size = (size * 2).min(64);
+    }
+    out
 }
 
 /// Resolves a camera choice against the scene; `aspect` is used only for automatic framing.
@@ -212,58 +239,118 @@ pub fn render(
             .collect();
         let total = w as u64 * h as u64 * settings.spp as u64;
         let done = AtomicU64::new(0);
-        let t1 = Instant::now();
-        let results: Vec<(u32, u32, u32, u32, Vec<Vec3>, RayCounters)> = tiles
-            .par_iter()
-            .map(|&(x0, y0)| {
-                let x1 = (x0 + ts).min(w);
-                let y1 = (y0 + ts).min(h);
-                let mut counters = RayCounters::default();
-                let mut px = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-                for y in y0..y1 {
-                    for x in x0..x1 {
-                        let pixel = y as u64 * w as u64 + x as u64;
-                        let mut sum = Vec3::ZERO;
-                        for s in 0..settings.spp {
-                            let mut sampler = Sampler::new(settings.seed, pixel, s as u64);
-                            let j = sampler.next_2d();
-                            let film =
-                                Vec2::new((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32);
-                            let (o, d) = camera.ray(film);
-                            sum += integrator.li(o, d, &mut sampler, &mut counters);
-                        }
-                        px.push(sum / settings.spp as f32);
-                    }
-                }
-                let n = (x1 - x0) as u64 * (y1 - y0) as u64 * settings.spp as u64;
-                let so_far = done.fetch_add(n, Ordering::Relaxed) + n;
-                progress(so_far, total);
-                (x0, y0, x1, y1, px, counters)
-            })
-            .collect();
-        let render_time = t1.elapsed();
-        let mut film = Film::new(w, h);
+        let cancelled = || {
+            settings
+                .cancel
+                .as_ref()
+                .is_some_and(|c| c.load(Ordering::Relaxed))
+        };
+        let npix = w as usize * h as usize;
+        let mut sums = vec![Vec3::ZERO; npix];
+        let mut counts = vec![0u32; npix];
         let mut stats = RenderStats {
             setup_time,
-            render_time,
-            samples: total,
             threads,
             ..RenderStats::default()
         };
-        for (x0, y0, x1, y1, px, c) in results {
-            let mut it = px.into_iter();
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    film.set(x, y, it.next().unwrap_or(Vec3::ZERO));
-                }
+        let t1 = Instant::now();
+        let mut interrupted = false;
+        for (s0, s1) in waves(settings.spp) {
+            if cancelled() {
+                interrupted = true;
+                break;
             }
-            stats.closest_rays += c.closest;
-            stats.shadow_rays += c.shadow;
+            let results: Vec<(u32, u32, u32, u32, Vec<(Vec3, u32)>, RayCounters)> = tiles
+                .par_iter()
+                .map(|&(x0, y0)| {
+                    let x1 = (x0 + ts).min(w);
+                    let y1 = (y0 + ts).min(h);
+                    let mut counters = RayCounters::default();
+                    let mut px = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+                    let mut taken = 0u64;
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            if cancelled() {
+                                px.push((Vec3::ZERO, 0));
+                                continue;
+                            }
+                            let pixel = y as u64 * w as u64 + x as u64;
+                            let mut sum = Vec3::ZERO;
+                            for s in s0..s1 {
+                                let mut sampler = Sampler::new(settings.seed, pixel, s as u64);
+                                let j = sampler.next_2d();
+                                let j = if settings.pixel_jitter {
+                                    j
+                                } else {
+                                    Vec2::splat(0.5)
+                                };
+                                let film = Vec2::new(
+                                    (x as f32 + j.x) / w as f32,
+                                    (y as f32 + j.y) / h as f32,
+                                );
+                                let (o, d) = camera.ray(film);
+                                sum += integrator.li(o, d, &mut sampler, &mut counters);
+                            }
+                            px.push((sum, s1 - s0));
+                            taken += (s1 - s0) as u64;
+                        }
+                    }
+                    let so_far = done.fetch_add(taken, Ordering::Relaxed) + taken;
+                    progress(so_far, total);
+                    (x0, y0, x1, y1, px, counters)
+                })
+                .collect();
+            for (x0, y0, x1, y1, px, c) in results {
+                let mut it = px.into_iter();
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        let i = y as usize * w as usize + x as usize;
+                        if let Some((v, n)) = it.next() {
+                            sums[i] += v;
+                            counts[i] += n;
+                        }
+                    }
+                }
+                stats.closest_rays += c.closest;
+                stats.shadow_rays += c.shadow;
+            }
+            if cancelled() {
+                interrupted = true;
+                break;
+            }
+        }
+        stats.render_time = t1.elapsed();
+        stats.samples = counts.iter().map(|&c| c as u64).sum();
+        let mut film = Film::new(w, h);
+        for (i, (v, &n)) in sums.iter().zip(&counts).enumerate() {
+            if n > 0 {
+                film.pixels[i] = *v / n as f32;
+            }
         }
         Ok(Rendered {
             film,
             stats,
             camera: desc,
+            interrupted,
+            sample_counts: counts,
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::waves;
+
+    #[test]
+    fn waves_cover_every_sample_once() {
+        for spp in [1u32, 2, 3, 7, 64, 100, 1000] {
+            let w = waves(spp);
+            assert_eq!(w.first().map(|x| x.0), Some(0));
+            assert_eq!(w.last().map(|x| x.1), Some(spp));
+            for pair in w.windows(2) {
+                assert_eq!(pair[0].1, pair[1].0);
+            }
+            assert!(w.iter().all(|&(a, b)| b > a && b - a <= 64));
+        }
+    }
 }

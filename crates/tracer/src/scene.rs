@@ -76,6 +76,26 @@ pub struct Scene {
     pub lights: Vec<PunctualLight>,
     /// Messages about things skipped or approximated while loading.
     pub warnings: Vec<String>,
+    /// One entry per mesh primitive added, in order (what BTF assignment checks UVs against).
+    pub primitives: Vec<PrimitiveInfo>,
+    /// BTF datasets named by materials' glTF `extras` (`{"btf": "dir"}`): (material slot, path as
+    /// written, relative to the scene file's folder).
+    pub btf_hints: Vec<(u32, String)>,
+}
+
+/// Where a primitive's triangles came from.
+#[derive(Clone, Debug, Default)]
+pub struct PrimitiveInfo {
+    /// The glTF mesh name (or `#index`).
+    pub mesh: String,
+    /// Material slot.
+    pub material: u32,
+    /// Whether the primitive has TEXCOORD_0.
+    pub has_uv0: bool,
+    /// Its triangles: `triangles[first..first + count]`.
+    pub first: u32,
+    /// Number of triangles kept.
+    pub count: u32,
 }
 
 impl Scene {
@@ -242,6 +262,11 @@ impl SceneBuilder {
         }
     }
 
+    /// Records that material slot `material` names a BTF dataset in its glTF `extras`.
+    pub fn add_btf_hint(&mut self, material: u32, dir: String) {
+        self.scene.btf_hints.push((material, dir));
+    }
+
     /// Adds a material slot; returns its index.
     pub fn add_material(&mut self, slot: MaterialSlot) -> u32 {
         self.scene.materials.push(slot);
@@ -277,6 +302,24 @@ impl SceneBuilder {
     /// Adds a world-space mesh with one material. Attribute arrays must be empty or as long as
     /// `positions`; indices out of range and zero-area triangles are dropped (with a warning).
     pub fn add_mesh(&mut self, mesh: &MeshData, material: u32) {
+        self.add_named_mesh("", mesh, material);
+    }
+
+    /// [`Self::add_mesh`] with the glTF mesh name recorded in [`Scene::primitives`].
+    pub fn add_named_mesh(&mut self, name: &str, mesh: &MeshData, material: u32) {
+        let first = self.scene.triangles.len() as u32;
+        self.add_mesh_triangles(mesh, material);
+        let n = mesh.positions.len();
+        self.scene.primitives.push(PrimitiveInfo {
+            mesh: name.to_string(),
+            material,
+            has_uv0: n > 0 && mesh.uv0.len() == n,
+            first,
+            count: self.scene.triangles.len() as u32 - first,
+        });
+    }
+
+    fn add_mesh_triangles(&mut self, mesh: &MeshData, material: u32) {
         let n = mesh.positions.len();
         let has = |len: usize| len == n && n > 0;
         let mut f = 0u8;

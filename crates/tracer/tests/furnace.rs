@@ -39,6 +39,7 @@ fn furnace(max_depth: u32, spp: u32) -> (tracer::film::Film, f32) {
         camera: CameraSelect::Default,
         environment: Environment::Constant(Vec3::splat(le)),
         tile_size: 8,
+        ..RenderSettings::default()
     };
     (
         tracer::render(&scene, &settings, &|_, _| {}).unwrap().film,

@@ -1,0 +1,261 @@
+//! Which glTF materials get which BTF dataset: `--btf DIR` (every material), `--btf NAME=DIR`
+//! (the material of that name; wins over the former) and glTF `extras` `{"btf": "dir"}`
+//! (relative to the scene file; the fallback). Each dataset is opened once, with its slice cache
+//! and tile set, however many materials share it.
+
+use crate::btf_material::{BtfMaterial, BtfMode};
+use crate::btf_tiles::{TileOptions, TileOrigin, tile_set};
+use crate::error::{Result, TracerError};
+use crate::material::Material;
+use crate::scene::Scene;
+use btf::{Btf, BtfOptions, Interpolation};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// One `--btf [MATERIAL=]DIR` argument.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BtfAssignment {
+    /// The glTF material name, or `None` for every material.
+    pub material: Option<String>,
+    /// The dataset folder.
+    pub dir: PathBuf,
+}
+
+impl std::str::FromStr for BtfAssignment {
+    type Err = String;
+    /// `NAME=DIR` or `DIR`. A `=` inside a path (after a `/`) is part of the path.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s.is_empty() {
+            return Err("--btf needs a dataset folder: --btf DIR or --btf MATERIAL=DIR".into());
+        }
+        match s.split_once('=') {
+            Some((name, dir)) if !name.contains(['/', '\\']) => {
+                if name.is_empty() || dir.is_empty() {
+                    return Err(format!(
+                        "--btf {s}: write MATERIAL=DIR with both parts, e.g. --btf sofa=btf/corduroy"
+                    ));
+                }
+                Ok(BtfAssignment {
+                    material: Some(name.to_string()),
+                    dir: PathBuf::from(dir),
+                })
+            }
+            _ => Ok(BtfAssignment {
+                material: None,
+                dir: PathBuf::from(s),
+            }),
+        }
+    }
+}
+
+/// How BTF materials are set up (the paper's control panel, §3.4).
+#[derive(Clone, Debug)]
+pub struct BtfSettings {
+    /// Slice-cache budget in bytes, shared evenly by all datasets of the render.
+    pub cache_budget: u64,
+    /// Direction interpolation.
+    pub interpolation: Interpolation,
+    /// Tile-set options (number of tiles, tile size, seed, cache folder).
+    pub tiles: TileOptions,
+    /// Size of the enlarged texture spanning UV [0, 1]²; `None` = the sample's size without
+    /// synthesis, four times it with synthesis.
+    pub size: Option<(u32, u32)>,
+    /// Full BTF, preview or smooth texture.
+    pub mode: BtfMode,
+}
+
+impl Default for BtfSettings {
+    fn default() -> Self {
+        BtfSettings {
+            cache_budget: 512 << 20,
+            interpolation: Interpolation::Delaunay,
+            tiles: TileOptions::default(),
+            size: None,
+            mode: BtfMode::Full,
+        }
+    }
+}
+
+/// A dataset placed on the scene's materials.
+#[derive(Debug)]
+pub struct AssignedBtf {
+    /// The material (shared by the slots).
+    pub material: Arc<BtfMaterial>,
+    /// Names of the glTF materials it was placed on.
+    pub slots: Vec<String>,
+    /// Where its tile set came from.
+    pub tiles: TileOrigin,
+}
+
+fn slot_name(scene: &Scene, i: usize) -> String {
+    scene.materials[i]
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("#{i}"))
+}
+
+/// Replaces the materials named by `assignments` (and by `extras`) with BTF materials. Errors
+/// name the culprit: a `NAME=` that matches no material, a BTF material on a mesh without UVs, a
+/// dataset that cannot be opened, a budget too small for the datasets.
+pub fn assign_btfs(
+    scene: &mut Scene,
+    assignments: &[BtfAssignment],
+    settings: &BtfSettings,
+) -> Result<Vec<AssignedBtf>> {
+    let names: Vec<String> = (0..scene.materials.len())
+        .map(|i| slot_name(scene, i))
+        .collect();
+    for a in assignments {
+        if let Some(n) = &a.material
+            && !scene.materials.iter().any(|m| m.name.as_deref() == Some(n))
+        {
+            let known: Vec<&str> = scene
+                .materials
+                .iter()
+                .filter_map(|m| m.name.as_deref())
+                .collect();
+            return Err(TracerError::Settings(format!(
+                "--btf {n}={}: {} has no material named {n:?}; its materials are: {}",
+                a.dir.display(),
+                scene.source.display(),
+                if known.is_empty() {
+                    "(none named)".to_string()
+                } else {
+                    known.join(", ")
+                }
+            )));
+        }
+    }
+    let scene_dir = scene
+        .source
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let global = assignments.iter().rev().find(|a| a.material.is_none());
+    // The dataset of each slot, by precedence.
+    let mut chosen: Vec<Option<PathBuf>> = vec![None; scene.materials.len()];
+    for (i, slot) in scene.materials.iter().enumerate() {
+        let named = slot.name.as_deref().and_then(|n| {
+            assignments
+                .iter()
+                .rev()
+                .find(|a| a.material.as_deref() == Some(n))
+        });
+        chosen[i] = match (named, global) {
+            (Some(a), _) | (None, Some(a)) => Some(a.dir.clone()),
+            (None, None) => scene
+                .btf_hints
+                .iter()
+                .find(|(m, _)| *m as usize == i)
+                .map(|(_, d)| scene_dir.join(d)),
+        };
+    }
+    // The default material (added for primitives without one) keeps glTF PBR under `--btf DIR`:
+    // it is not a material the user made.
+    if let Some(last) = scene.materials.len().checked_sub(1)
+        && scene.materials[last].name.is_none()
+        && scene.primitives.iter().all(|p| p.material as usize != last)
+    {
+        chosen[last] = None;
+    }
+    for p in &scene.primitives {
+        if p.count > 0
+            && !p.has_uv0
+            && let Some(dir) = &chosen[p.material as usize]
+        {
+            return Err(TracerError::Scene {
+                path: scene.source.clone(),
+                message: format!(
+                    "mesh {} has no TEXCOORD_0, but its material {} gets the BTF {}: a BTF needs UVs; \
+                     UV-unwrap the mesh (Blender: UV → Unwrap) and export with UVs, or do not assign a BTF to it",
+                    if p.mesh.is_empty() {
+                        "(unnamed)"
+                    } else {
+                        &p.mesh
+                    },
+                    names[p.material as usize],
+                    dir.display()
+                ),
+            });
+        }
+    }
+    // One dataset per distinct folder.
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    for d in chosen.iter().flatten() {
+        if !dirs.iter().any(|x| same_dir(x, d)) {
+            dirs.push(d.clone());
+        }
+    }
+    if dirs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let per_dataset = settings.cache_budget / dirs.len() as u64;
+    let mut out = Vec::with_capacity(dirs.len());
+    for dir in &dirs {
+        let opts = BtfOptions {
+            cache_budget: usize::try_from(per_dataset).unwrap_or(usize::MAX),
+            interpolation: settings.interpolation,
+            ..BtfOptions::default()
+        };
+        let btf = Btf::open(dir, opts).map_err(|e| match (&e, dirs.len()) {
+            (btf::BtfError::BudgetTooSmall { .. }, n) if n > 1 => TracerError::Settings(format!(
+                "{e} (--btf-cache is shared evenly by the render's {n} BTF datasets: raise it to at least {n} times that)"
+            )),
+            _ => TracerError::Btf(e),
+        })?;
+        let (tiles, origin) = tile_set(&btf, &settings.tiles)?;
+        let size = settings.size.unwrap_or(if tiles.is_identity() {
+            (btf.width(), btf.height())
+        } else {
+            (btf.width() * 4, btf.height() * 4)
+        });
+        let slots: Vec<usize> = (0..chosen.len())
+            .filter(|&i| chosen[i].as_ref().is_some_and(|d| same_dir(d, dir)))
+            .collect();
+        let slot_names: Vec<String> = slots.iter().map(|&i| names[i].clone()).collect();
+        let material = Arc::new(BtfMaterial::new(
+            slot_names.join(", "),
+            dir.clone(),
+            Arc::new(btf),
+            Arc::new(tiles),
+            size,
+            settings.mode,
+        )?);
+        for &i in &slots {
+            scene.materials[i].material = Material::Btf(material.clone());
+        }
+        out.push(AssignedBtf {
+            material,
+            slots: slot_names,
+            tiles: origin,
+        });
+    }
+    Ok(out)
+}
+
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assignments_parse() {
+        let a: BtfAssignment = "sofa=btf/corduroy".parse().unwrap();
+        assert_eq!(a.material.as_deref(), Some("sofa"));
+        assert_eq!(a.dir, PathBuf::from("btf/corduroy"));
+        let b: BtfAssignment = "data/wood".parse().unwrap();
+        assert_eq!(b.material, None);
+        let c: BtfAssignment = "data/a=b".parse().unwrap();
+        assert_eq!(c.material, None);
+        assert_eq!(c.dir, PathBuf::from("data/a=b"));
+        assert!("=x".parse::<BtfAssignment>().is_err());
+        assert!("x=".parse::<BtfAssignment>().is_err());
+        assert!("".parse::<BtfAssignment>().is_err());
+    }
+}
