@@ -14,6 +14,10 @@ import struct
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+# UV repeats per cushion side and per curtain height: with the default enlarged texture (4× the
+# 64-texel sample per UV unit) a sample spans about 2.5 cm of cushion and 10 cm of curtain.
+UV_CUSHION = 3.0
+UV_CURTAIN = 5.0
 
 
 def cushion(n=48, half=0.3, height=0.11):
@@ -45,7 +49,7 @@ def cushion(n=48, half=0.3, height=0.11):
                 # Top: u along +x, v along +z (toward the viewer = down the image).
                 # Bottom: mirrored in x so its texture frame stays right-handed seen from below.
                 uu = i / n if sign > 0 else 1 - i / n
-                uv.append([uu, j / n])
+                uv.append([UV_CUSHION * uu, UV_CUSHION * j / n])
         for j in range(n):
             for i in range(n):
                 a, b, c, d = base + j * (n + 1) + i, base + j * (n + 1) + i + 1, base + (j + 1) * (n + 1) + i, base + (j + 1) * (n + 1) + i + 1
@@ -73,7 +77,7 @@ def curtain(nx=160, ny=24, width=3.2, height=2.0, depth=0.07, period=0.32):
             ln = math.hypot(dzdx, 1.0)
             pos.append([x, y, z])
             nrm.append([-dzdx / ln, 0.0, 1.0 / ln])
-            uv.append([arc[i] / total * (total / height), j / ny])
+            uv.append([UV_CURTAIN * arc[i] / height, UV_CURTAIN * j / ny])
     for j in range(ny):
         for i in range(nx):
             a, b, c, d = j * (nx + 1) + i, j * (nx + 1) + i + 1, (j + 1) * (nx + 1) + i, (j + 1) * (nx + 1) + i + 1

@@ -137,13 +137,25 @@ pub fn features(btf: &Btf) -> Result<FeatureImage, crate::TracerError> {
     Ok(FeatureImage::from_slices(w, h, &slices, COMPONENTS)?)
 }
 
-/// Identifies the dataset's features for the cache: its location, size and geometry.
-fn dataset_id(btf: &Btf) -> String {
+/// Identifies the dataset's features for the cache: its size, geometry and the content of its
+/// frontal slice. Not its path, so a copied or cloned dataset keeps its cached analysis.
+fn dataset_id(btf: &Btf) -> Result<String, crate::TracerError> {
     let src = btf.source();
-    let root = std::fs::canonicalize(src.root()).unwrap_or_else(|_| src.root().to_path_buf());
-    format!(
-        "{} | {} | {} bytes | {}x{} | {}x{} slices | pairs {:?} | components {COMPONENTS}",
-        root.display(),
+    let (l, v) = btf.frontal();
+    let frontal = src.decode(l, v)?;
+    // FNV-1a over the frontal slice's texels: cheap, and different data almost surely differ.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for y in 0..src.height() {
+        for x in 0..src.width() {
+            for c in frontal.texel(x, y) {
+                for b in c.to_bits().to_le_bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+                }
+            }
+        }
+    }
+    Ok(format!(
+        "frontal {h:016x} | {} | {} bytes | {}x{} | {}x{} slices | pairs {:?} | components {COMPONENTS}",
         src.format_name(),
         src.size_on_disk(),
         src.width(),
@@ -151,7 +163,7 @@ fn dataset_id(btf: &Btf) -> String {
         src.lights().len(),
         src.views().len(),
         feature_pairs(btf),
-    )
+    ))
 }
 
 fn user_cache_dir() -> Option<PathBuf> {
@@ -191,7 +203,7 @@ pub fn tile_set(
         seed: opts.seed,
         ..AnalysisParams::default()
     };
-    let fp = roller::fingerprint(&dataset_id(btf), &params);
+    let fp = roller::fingerprint(&dataset_id(btf)?, &params);
     let file = format!("tiles-{fp:016x}.roll");
     let dirs = candidate_dirs(src.root(), opts);
     for d in &dirs {
