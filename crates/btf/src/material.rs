@@ -118,13 +118,7 @@ impl SliceSet {
         let mut acc = [0.0f32; 3];
         for k in 0..self.n {
             if let Some(s) = &self.slices[k] {
-                let mut t = [0.0f32; 3];
-                for j in 0..4 {
-                    let v = s.texel_at(idx[j]);
-                    t[0] += bw[j] * v[0];
-                    t[1] += bw[j] * v[1];
-                    t[2] += bw[j] * v[2];
-                }
+                let t = s.taps4(&idx, &bw);
                 let wk = self.weights[k];
                 acc[0] += wk * t[0];
                 acc[1] += wk * t[1];
@@ -222,6 +216,46 @@ impl Btf {
             set.pairs[k] = (l, v);
         }
         Ok(Some(set))
+    }
+
+    /// [`Btf::prepare`], reusing the slices of the caller's previous set where the (light, view) pairs
+    /// repeat: those are moved over without touching the cache (no lock, no reference counting), the
+    /// others are fetched. Coherent queries (neighbouring pixels) mostly share all nine pairs. Reused
+    /// slices are not promoted in the LRU and are not counted as lookups. `scratch` ends up holding the
+    /// new set (or `None` below the horizon, which keeps nothing alive).
+    #[inline]
+    pub fn prepare_reusing<'s>(
+        &self,
+        scratch: &'s mut Option<SliceSet>,
+        wi_local: Vec3,
+        wo_local: Vec3,
+    ) -> Result<Option<&'s SliceSet>, BtfError> {
+        let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
+            *scratch = None;
+            return Ok(None);
+        };
+        let mut prev = scratch.take();
+        let mut set = SliceSet {
+            slices: Default::default(),
+            weights: [0.0; 9],
+            pairs: [(0, 0); 9],
+            n,
+            width: self.width,
+            height: self.height,
+        };
+        for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
+            let reused = prev.as_mut().and_then(|p| {
+                let j = (0..p.n).find(|&j| p.pairs[j] == (l, v) && p.slices[j].is_some())?;
+                p.slices[j].take()
+            });
+            set.slices[k] = Some(match reused {
+                Some(s) => s,
+                None => self.cache.get(l, v)?,
+            });
+            set.weights[k] = w;
+            set.pairs[k] = (l, v);
+        }
+        Ok(Some(scratch.insert(set)))
     }
 
     /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`Btf::prepare`] + bilinear. Zero below
