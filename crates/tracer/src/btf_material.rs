@@ -274,7 +274,9 @@ impl BtfMaterial {
             }
             BtfMode::Full => {
                 let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
-                let start = (calls % TIMING_STRIDE == 0).then(std::time::Instant::now);
+                let start = calls
+                    .is_multiple_of(TIMING_STRIDE)
+                    .then(std::time::Instant::now);
                 let value = match self.btf.prepare(wi, wo) {
                     Ok(Some(set)) => {
                         let (taps, wts) = self.taps(uv);

@@ -128,6 +128,10 @@ pub struct Rendered {
     pub sample_counts: Vec<u32>,
 }
 
+/// One tile's wave: its bounds (x0, y0, x1, y1), per pixel the sum and count of new samples, and
+/// its ray counts.
+type TileResult = (u32, u32, u32, u32, Vec<(Vec3, u32)>, RayCounters);
+
 /// Samples per pixel of each wave: the image is refined in passes so that an interrupted render
 /// is a whole, noisier picture rather than finished tiles beside black ones, while each tile still
 /// takes many samples in a row (neighbouring pixels then reuse the same BTF slices).
@@ -260,7 +264,7 @@ pub fn render(
                 interrupted = true;
                 break;
             }
-            let results: Vec<(u32, u32, u32, u32, Vec<(Vec3, u32)>, RayCounters)> = tiles
+            let results: Vec<TileResult> = tiles
                 .par_iter()
                 .map(|&(x0, y0)| {
                     let x1 = (x0 + ts).min(w);
