@@ -45,3 +45,4 @@ pub use info::{DatasetInfo, describe};
 pub use material::{Btf, BtfOptions, SliceSet};
 pub use slice::{Encoding, SampleKind, Slice, SliceData};
 pub use synth::{DirectionSpec, SynthMaterial, SynthOptions, SynthReport, synthesize};
+pub use ubo2003::parse_name;

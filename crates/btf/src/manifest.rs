@@ -62,7 +62,12 @@ impl Manifest {
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, BtfError> {
         let text = std::fs::read_to_string(path).map_err(|e| BtfError::io(path, &e))?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| BtfError::Manifest {
+        Manifest::parse(&text, path)
+    }
+
+    /// Parses and checks manifest text; `path` only names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Manifest, BtfError> {
+        let m: Manifest = serde_json::from_str(text).map_err(|e| BtfError::Manifest {
             path: path.to_path_buf(),
             message: format!("{e}; see docs/architecture.md (btf::manifest) for the schema"),
         })?;

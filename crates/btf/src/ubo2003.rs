@@ -43,6 +43,9 @@ struct Entry {
 }
 
 /// Parses `[index] tlT plP tvT pvP` (separated by spaces or underscores) from a file stem.
+///
+/// Returns `[θ_light, φ_light, θ_view, φ_view]` in degrees (dataset convention, unchecked range),
+/// or `None` when one of the four finite angles is missing.
 pub fn parse_name(stem: &str) -> Option<[f32; 4]> {
     let mut out = [None; 4];
     for tok in stem.split([' ', '_']).filter(|t| !t.is_empty()) {
