@@ -34,6 +34,22 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
         path: path.to_path_buf(),
         source: e,
     })?;
+    let base = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| ".".into());
+    load_document(&bytes, path, Some(&base))
+}
+
+/// Loads a `.gltf` or `.glb` file held in memory; `name` only names it in errors and in
+/// [`Scene::source`]. Only embedded data (GLB binary chunk, data URIs) is read: a buffer or image
+/// referring to an external file is an error, so untrusted bytes never reach the file system.
+pub fn load_gltf_slice(bytes: &[u8], name: &Path) -> Result<Scene> {
+    load_document(bytes, name, None)
+}
+
+/// The shared loader: `base` is the folder external URIs resolve against (`None`: refuse them).
+fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene> {
     let gltf_err = |message: String| TracerError::Gltf {
         path: path.to_path_buf(),
         message,
@@ -50,29 +66,25 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
         }
         Ok(())
     };
-    let gltf = match gltf::Gltf::from_slice(&bytes) {
+    let gltf = match gltf::Gltf::from_slice(bytes) {
         Ok(g) => g,
         Err(e) => {
             // The gltf crate fails validation on unknown required extensions without saying which
             // one in a useful way: re-parse leniently to name it.
-            if let Ok(g) = gltf::Gltf::from_slice_without_validation(&bytes) {
+            if let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) {
                 check_required(&g.document)?;
             }
             return Err(gltf_err(e.to_string()));
         }
     };
     check_required(&gltf.document)?;
-    let base = path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| ".".into());
     let doc = gltf.document;
-    let buffers = gltf::import_buffers(&doc, Some(&base), gltf.blob).map_err(|e| {
+    let buffers = gltf::import_buffers(&doc, base, gltf.blob).map_err(|e| {
         gltf_err(format!(
             "cannot load buffers: {e} (check that the .bin files are next to it)"
         ))
     })?;
-    let images = load_images(&doc, &base, &buffers, path)?;
+    let images = load_images(&doc, base, &buffers, path)?;
 
     let mut b = SceneBuilder::new(path);
     for img in images {
@@ -104,9 +116,14 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
         builder: b,
         default_material,
         doc: &doc,
+        path,
+        error: None,
     };
     for node in scene.nodes() {
         ctx.visit(&node, Mat4::IDENTITY, 0);
+    }
+    if let Some(e) = ctx.error {
+        return Err(e);
     }
     let mut scene = ctx.builder.build();
     if doc.animations().next().is_some() {
@@ -134,7 +151,7 @@ pub fn load_gltf(path: &Path) -> Result<Scene> {
 /// Decodes every image of the document in parallel.
 fn load_images(
     doc: &gltf::Document,
-    base: &Path,
+    base: Option<&Path>,
     buffers: &[gltf::buffer::Data],
     path: &Path,
 ) -> Result<Vec<Image>> {
@@ -143,7 +160,7 @@ fn load_images(
         .par_iter()
         .map(|img| {
             let data =
-                gltf::image::Data::from_source(img.source(), Some(base), buffers).map_err(|e| {
+                gltf::image::Data::from_source(img.source(), base, buffers).map_err(|e| {
                     TracerError::Image {
                         path: path.to_path_buf(),
                         message: format!(
@@ -369,6 +386,9 @@ struct LoadCtx<'a> {
     builder: SceneBuilder,
     default_material: u32,
     doc: &'a gltf::Document,
+    path: &'a Path,
+    /// The first corruption found (NaN positions, indices out of range): loading fails with it.
+    error: Option<TracerError>,
 }
 
 /// Node hierarchies deeper than this are cyclic or broken.
@@ -450,6 +470,15 @@ impl LoadCtx<'_> {
         }
     }
 
+    fn fail(&mut self, message: String) {
+        if self.error.is_none() {
+            self.error = Some(TracerError::Scene {
+                path: self.path.to_path_buf(),
+                message,
+            });
+        }
+    }
+
     fn add_primitive(&mut self, mesh: &gltf::Mesh, prim: &gltf::Primitive, world: Mat4) {
         let mesh_name = mesh
             .name()
@@ -474,10 +503,27 @@ impl LoadCtx<'_> {
         };
         let positions: Vec<Vec3> = positions.map(Vec3::from_array).collect();
         let n = positions.len();
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            self.fail(format!(
+                "mesh {mesh_name}: POSITION (accessor {}) holds a non-finite value {:?} at vertex {i}; \
+                 the file is corrupt: re-export the mesh",
+                prim.get(&gltf::Semantic::Positions).map(|a| a.index()).unwrap_or(0),
+                positions[i]
+            ));
+            return;
+        }
         let flat: Vec<u32> = match reader.read_indices() {
             Some(i) => i.into_u32().collect(),
             None => (0..n as u32).collect(),
         };
+        if let Some(&bad) = flat.iter().find(|&&i| i as usize >= n) {
+            self.fail(format!(
+                "mesh {mesh_name}: index accessor {} refers to vertex {bad}, but the primitive has {n} vertices; \
+                 the file is corrupt: re-export the mesh",
+                prim.indices().map(|a| a.index()).unwrap_or(0)
+            ));
+            return;
+        }
         let mut tris: Vec<[u32; 3]> = match mode {
             Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
             Mode::TriangleStrip => (2..flat.len())

@@ -320,6 +320,7 @@ impl SceneBuilder {
     }
 
     fn add_mesh_triangles(&mut self, mesh: &MeshData, material: u32) {
+        let first = self.scene.triangles.len();
         let n = mesh.positions.len();
         let has = |len: usize| len == n && n > 0;
         let mut f = 0u8;
@@ -396,9 +397,19 @@ impl SceneBuilder {
                 "{dropped_index} triangles with out-of-range vertex indices skipped"
             ));
         }
-        if dropped_area > 0 && dropped_area * 1000 > mesh.indices.len() {
-            // A few slivers are normal in real meshes; only say something when it is a lot.
+        if dropped_area > 0 {
             self.warn(format!("{dropped_area} zero-area triangles skipped"));
+        }
+        let uv_degenerate = self.scene.triangles[first as usize..]
+            .iter()
+            .filter(|t| t.flags & flags::UV0 != 0 && t.flags & flags::UV_DEGENERATE != 0)
+            .count();
+        if uv_degenerate > 0 {
+            // A BTF (or normal map) needs the UV frame; these get an arbitrary one around the normal.
+            self.warn(format!(
+                "{uv_degenerate} triangles with zero-area UVs get an arbitrary texture frame \
+                 (BTF azimuths are undefined there; fix the UV map)"
+            ));
         }
     }
 
