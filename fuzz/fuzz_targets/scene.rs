@@ -11,7 +11,13 @@ fuzz_target!(|data: &[u8]| {
     };
     let nv = scene.vertices.len();
     for t in &scene.triangles {
-        assert!(t.v.iter().all(|&i| (i as usize) < nv), "vertex index out of range");
-        assert!((t.material as usize) < scene.materials.len(), "material out of range");
+        assert!(
+            t.v.iter().all(|&i| (i as usize) < nv),
+            "vertex index out of range"
+        );
+        assert!(
+            (t.material as usize) < scene.materials.len(),
+            "material out of range"
+        );
     }
 });
