@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::corner::CornerSet;
-use crate::search::{SizeResult, search_size};
+use crate::search::{Placement, SizeResult, search_size_in};
 use crate::toroidal::overlap_for;
 use crate::{FeatureImage, MAX_TILES, MIN_TILE_SIZE, RollerError, TileSet};
 
@@ -96,6 +96,13 @@ pub struct AnalysisReport {
     pub size_range: [u32; 2],
     /// Number of sizes actually searched.
     pub sizes_tried: u32,
+    /// Whether the sample wraps seamlessly and was read on the torus (source regions may
+    /// cross its edges, tiles may be as large as the sample).
+    #[serde(default)]
+    pub toroidal: bool,
+    /// Tile sizes were multiples of this (the exact common period; 1 = any size).
+    #[serde(default)]
+    pub size_step: u32,
     /// Wall-clock times.
     pub timing: AnalysisTiming,
 }
@@ -136,19 +143,47 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         )));
     }
     let count = params.tiles as usize;
-    let max_size = max_tile_size(w, h, count);
+    // A sample that wraps seamlessly is read on the torus: regions may cross its edges and
+    // need not be disjoint, so tiles may be as large as the sample.
+    let (ax, ay) = crate::autocorr::axis_statistics(features);
+    let toroidal = crate::wrap::is_seamless(features, [ax.period, ay.period]);
+    let max_size = if toroidal {
+        w.min(h).max(max_tile_size(w, h, count))
+    } else {
+        max_tile_size(w, h, count)
+    };
     if max_size < MIN_TILE_SIZE {
         return Err(RollerError::InvalidParams(format!(
             "a {w}×{h} sample cannot hold {count} disjoint tiles of at least {MIN_TILE_SIZE} texels; lower --btf-tiles"
         )));
     }
     let gbar = features.neighbour_difference() as f64;
-    let sizes = crate::autocorr::analyse_sizes(features);
+    let sizes = crate::autocorr::plan_sizes(ax, ay, w, h, toroidal);
+    let sample = features;
+    let wrapped_features;
+    let features = if toroidal {
+        let pad = max_size + overlap_for(max_size);
+        wrapped_features = crate::wrap::wrapped(sample, pad, pad);
+        &wrapped_features
+    } else {
+        sample
+    };
+    let placement_for = |t: usize| {
+        if toroidal {
+            Placement::Torus {
+                width: w,
+                height: h,
+                min_separation: (t / 4).max(overlap_for(t)).min(w.min(h) / 2).max(1),
+            }
+        } else {
+            Placement::Disjoint
+        }
+    };
     let bounds_s = start.elapsed().as_secs_f64();
 
     let search_start = Instant::now();
     let candidates = params.candidates.max(1) as usize;
-    let search = |t: usize| search_size(features, t, count, candidates, gbar);
+    let search = |t: usize| search_size_in(features, t, count, candidates, gbar, &placement_for(t));
     let mut tried = 0u32;
     let min_size;
     let chosen: SizeResult = if params.tile_size > 0 {
@@ -173,8 +208,11 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
             let mut k = sizes.min_size / sizes.step;
             while k * sizes.step <= max_size {
                 let centre = k * sizes.step;
+                // On the torus the step is exact (it divides the sample); otherwise the period
+                // may fall between texels and neighbours of its multiples are tried too.
+                let spread = if toroidal { 0 } else { 2 };
                 families.push(
-                    (centre.saturating_sub(2)..=centre + 2)
+                    (centre.saturating_sub(spread)..=centre + spread)
                         .filter(|&t| (MIN_TILE_SIZE..=max_size).contains(&t))
                         .collect(),
                 );
@@ -230,11 +268,14 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
             chosen.overlap,
             band,
             gbar,
+            &placement_for(t),
         )
     {
         chosen.score = better.iter().map(|t| t.q).sum::<f64>() / count as f64;
         chosen.tiles = better;
     }
+    // On the torus the maps point into the wrapped copy: fold them back into the sample.
+    let fold = |x: usize, y: usize| -> u32 { (x % w) as u32 | (((y % h) as u32) << 16) };
     let sources: Vec<Vec<u32>> = chosen
         .tiles
         .iter()
@@ -251,7 +292,15 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         .map(|t| t.max_texel_cost)
         .fold(0.0, f64::max);
     let (maps, corner_seam_cost, cross_max) = if count == 1 {
-        (sources[0].clone(), 0.0, 0.0)
+        (
+            chosen.tiles[0]
+                .map
+                .iter()
+                .map(|&(x, y)| fold(x as usize, y as usize))
+                .collect(),
+            0.0,
+            0.0,
+        )
     } else {
         let set = CornerSet::new(features, sources, t, band);
         let c = count;
@@ -267,11 +316,12 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         }
         // Kwatra costs count both flanking texels: halve to compare with q.
         let per_step = sum / (n.max(1) * t) as f64 / 2.0;
-        (
-            set.build_maps(),
-            per_step / gbar.max(1e-30),
-            set.max_step_cost,
-        )
+        let maps = set
+            .build_maps()
+            .into_iter()
+            .map(|p| fold((p & 0xffff) as usize, (p >> 16) as usize))
+            .collect();
+        (maps, per_step / gbar.max(1e-30), set.max_step_cost)
     };
     let tiles_s = tiles_start.elapsed().as_secs_f64();
     let report = AnalysisReport {
@@ -294,6 +344,8 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         ],
         correlation_length: [sizes.x.correlation_length, sizes.y.correlation_length],
         size_range: [min_size as u32, max_size as u32],
+        toroidal,
+        size_step: sizes.step as u32,
         sizes_tried: tried,
         timing: AnalysisTiming {
             bounds_s,

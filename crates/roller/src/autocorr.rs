@@ -80,11 +80,20 @@ pub struct AxisStats {
 }
 
 /// Reads period and correlation length from `a` (as returned by [`axis_autocorrelation`]).
+///
+/// The correlation length is measured above the curve's floor `max(0, min A)`: structure that
+/// is constant along the axis (corduroy wales along y) keeps `A` on a high plateau at every lag,
+/// which is no reason for a long tile, since such structure wraps at any length.
 pub fn axis_stats(a: &[f32]) -> AxisStats {
-    let correlation_length = a
+    let floor = a
         .iter()
-        .position(|&v| v < (-1.0f32).exp())
-        .unwrap_or(a.len()) as f32;
+        .skip(1)
+        .copied()
+        .fold(f32::INFINITY, f32::min)
+        .max(0.0);
+    let floor = if floor.is_finite() { floor } else { 0.0 };
+    let threshold = floor + (1.0 - floor) * (-1.0f32).exp();
+    let correlation_length = a.iter().position(|&v| v < threshold).unwrap_or(a.len()) as f32;
     let mut period = None;
     let mut lowest = f32::INFINITY;
     for t in 1..a.len().saturating_sub(1) {
@@ -123,13 +132,50 @@ pub struct SizeAnalysis {
     pub min_size: usize,
 }
 
-/// Analyses the features and proposes the size step and the lower size bound.
-pub fn analyse_sizes(f: &FeatureImage) -> SizeAnalysis {
-    let ax = axis_autocorrelation(f, true, f.width / 2);
-    let ay = axis_autocorrelation(f, false, f.height / 2);
-    let (x, y) = (axis_stats(&ax), axis_stats(&ay));
+/// The smallest tile length along an axis of `extent` texels that spans whole periods exactly.
+/// In a sample that wraps seamlessly (`toroidal`) the true period divides the extent: a
+/// detected integer period p near `extent / k` stands for that fraction, and only multiples of
+/// `extent / gcd(extent, k)` are exact (corduroy: 64 / 3 = 21.3 texels, exact at 64 only).
+pub fn exact_step(period: usize, extent: usize, toroidal: bool) -> usize {
+    if !toroidal || period == 0 {
+        return period;
+    }
+    let k = ((extent as f64 / period as f64).round() as usize).max(1);
+    if (extent as f64 / k as f64 - period as f64).abs() < 1.0 {
+        extent / gcd(extent, k)
+    } else {
+        period
+    }
+}
+
+/// Period and correlation length along x and along y.
+pub fn axis_statistics(f: &FeatureImage) -> (AxisStats, AxisStats) {
+    // Lags up to three quarters of the sample, so a period of half the sample is still a
+    // local maximum with a neighbour on either side.
+    let ax = axis_autocorrelation(f, true, f.width * 3 / 4);
+    let ay = axis_autocorrelation(f, false, f.height * 3 / 4);
+    (axis_stats(&ax), axis_stats(&ay))
+}
+
+/// Analyses the features and proposes the size step and the lower size bound. `toroidal`: the
+/// sample wraps seamlessly ([`crate::wrap::is_seamless`]), so its periods divide its size.
+pub fn analyse_sizes(f: &FeatureImage, toroidal: bool) -> SizeAnalysis {
+    let (x, y) = axis_statistics(f);
+    plan_sizes(x, y, f.width, f.height, toroidal)
+}
+
+/// The size step and lower bound from the axis statistics of a `width × height` sample.
+pub fn plan_sizes(
+    x: AxisStats,
+    y: AxisStats,
+    width: usize,
+    height: usize,
+    toroidal: bool,
+) -> SizeAnalysis {
+    let px = x.period.map(|p| exact_step(p, width, toroidal));
+    let py = y.period.map(|p| exact_step(p, height, toroidal));
     // Square tiles: a periodic tile must span whole periods in both directions.
-    let step = match (x.period, y.period) {
+    let step = match (px, py) {
         (Some(px), Some(py)) => px / gcd(px, py) * py,
         (Some(p), None) | (None, Some(p)) => p,
         (None, None) => 1,

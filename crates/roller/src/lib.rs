@@ -60,6 +60,7 @@ pub mod search;
 pub mod select;
 pub mod tileset;
 pub mod toroidal;
+pub mod wrap;
 
 pub use analysis::{AnalysisParams, AnalysisReport, AnalysisTiming, analyze};
 pub use error::RollerError;

@@ -33,14 +33,69 @@ impl Integral {
     }
 }
 
+/// How source regions may lie in the sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Placement {
+    /// Regions lie inside the sample and must not overlap each other (a sample that does not
+    /// wrap: overlapping regions would repeat the same texels side by side).
+    Disjoint,
+    /// The sample wraps seamlessly and the features are a wrapped copy
+    /// ([`crate::wrap::wrapped`]) of a `width × height` sample: origins lie inside the sample,
+    /// regions may reach across its edges, and two regions only need origins at least
+    /// `min_separation` apart on the torus (so the sources are not the same texels).
+    Torus {
+        /// Sample columns.
+        width: usize,
+        /// Sample rows.
+        height: usize,
+        /// Least toroidal Chebyshev distance between two sources' origins.
+        min_separation: usize,
+    },
+}
+
+impl Placement {
+    /// Whether two regions of side `side` at origins a and b may both serve as sources.
+    pub fn apart(&self, a: (usize, usize), b: (usize, usize), side: usize) -> bool {
+        match *self {
+            Placement::Disjoint => !regions_overlap(a, b, side),
+            Placement::Torus {
+                width,
+                height,
+                min_separation,
+            } => crate::wrap::torus_distance(a, b, width, height) >= min_separation,
+        }
+    }
+
+    /// Origins are `0..x_end` × `0..y_end` for regions of side `side` in the features `f`.
+    fn origin_end(&self, f: &FeatureImage, side: usize) -> (usize, usize) {
+        let (w, h) = (f.width, f.height);
+        let (x, y) = (w + 1 - side, h + 1 - side);
+        match *self {
+            Placement::Disjoint => (x, y),
+            Placement::Torus { width, height, .. } => (x.min(width), y.min(height)),
+        }
+    }
+}
+
 /// Coarse score of every admissible origin for tile side `t`, overlap `o`:
 /// mean continuation error over the left strip and over the top strip of the region.
 /// Returns `(score, x, y)` sorted best first (ties by position, so the order is deterministic).
 pub fn coarse_candidates(f: &FeatureImage, t: usize, o: usize) -> Vec<(f64, usize, usize)> {
+    coarse_candidates_in(f, t, o, &Placement::Disjoint)
+}
+
+/// [`coarse_candidates`] over the origins `placement` admits.
+pub fn coarse_candidates_in(
+    f: &FeatureImage,
+    t: usize,
+    o: usize,
+    placement: &Placement,
+) -> Vec<(f64, usize, usize)> {
     let (w, h) = (f.width, f.height);
     if t + o > w || t + o > h {
         return Vec::new();
     }
+    let (x_end, y_end) = placement.origin_end(f, t + o);
     // dw(x, y) = d(F(x, y), F(x + t, y)); dh(x, y) = d(F(x, y), F(x, y + t)).
     let dw: Vec<f64> = (0..h)
         .into_par_iter()
@@ -68,11 +123,11 @@ pub fn coarse_candidates(f: &FeatureImage, t: usize, o: usize) -> Vec<(f64, usiz
         .collect();
     let (iw, ih) = (Integral::new(&dw, w, h), Integral::new(&dh, w, h));
     let norm = 1.0 / (o * (t + o)) as f64;
-    let mut out: Vec<(f64, usize, usize)> = (0..=h - t - o)
+    let mut out: Vec<(f64, usize, usize)> = (0..y_end)
         .into_par_iter()
         .flat_map_iter(|r| {
             let (iw, ih) = (&iw, &ih);
-            (0..=w - t - o).map(move |s| {
+            (0..x_end).map(move |s| {
                 let ev = iw.boxsum(s, r, s + o, r + t + o);
                 let eh = ih.boxsum(s, r, s + t + o, r + o);
                 ((ev + eh) * norm, s, r)
@@ -134,8 +189,20 @@ pub fn search_size(
     candidates: usize,
     gbar: f64,
 ) -> Option<SizeResult> {
+    search_size_in(f, t, count, candidates, gbar, &Placement::Disjoint)
+}
+
+/// [`search_size`] with sources placed as `placement` admits.
+pub fn search_size_in(
+    f: &FeatureImage,
+    t: usize,
+    count: usize,
+    candidates: usize,
+    gbar: f64,
+    placement: &Placement,
+) -> Option<SizeResult> {
     let o = crate::toroidal::overlap_for(t);
-    let sorted = coarse_candidates(f, t, o);
+    let sorted = coarse_candidates_in(f, t, o, placement);
     if sorted.is_empty() {
         return None;
     }
@@ -161,7 +228,7 @@ pub fn search_size(
             let here = (tile.origin_x, tile.origin_y);
             if chosen
                 .iter()
-                .all(|c| !regions_overlap((c.origin_x, c.origin_y), here, side))
+                .all(|c| placement.apart((c.origin_x, c.origin_y), here, side))
             {
                 chosen.push(tile.clone());
             }
@@ -175,7 +242,7 @@ pub fn search_size(
         // disjoint from each other, which exist whenever the sample can host `count` regions.
         let mut disjoint: Vec<(usize, usize)> = Vec::new();
         for &(_, x, y) in &sorted {
-            if disjoint.iter().all(|&d| !regions_overlap(d, (x, y), side)) {
+            if disjoint.iter().all(|&d| placement.apart(d, (x, y), side)) {
                 disjoint.push((x, y));
                 if disjoint.len() == count {
                     break;
@@ -190,7 +257,7 @@ pub fn search_size(
         if chosen.len() < count && disjoint.len() == count {
             chosen = evaluate(&disjoint);
         }
-        if chosen.len() < count {
+        if chosen.len() < count && *placement == Placement::Disjoint {
             // Tight fits: the grid packing always works when `count` regions fit at all.
             let (w, h) = (f.width, f.height);
             let grid: Vec<(usize, usize)> = (0..h / side)

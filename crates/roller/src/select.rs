@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use crate::FeatureImage;
 use crate::corner::{cross_seam, seam_band};
-use crate::search::regions_overlap;
+use crate::search::Placement;
 use crate::toroidal::{ToroidalTile, double_toroidal};
 
 /// Candidates kept from each source (best wrap cost and period shifts).
@@ -35,6 +35,7 @@ fn period_shifts(
     best: &ToroidalTile,
     step: usize,
     side: usize,
+    placement: &Placement,
 ) -> Vec<(usize, usize)> {
     let (w, h) = (f.width, f.height);
     let (bx, by) = (best.origin_x as i64, best.origin_y as i64);
@@ -75,7 +76,11 @@ fn period_shifts(
                     }
                 }
             }
-            best.map(|(_, x, y)| (x as usize, y as usize))
+            best.map(|(_, x, y)| match *placement {
+                // The wrapped copy repeats the sample: the same region starts inside it.
+                Placement::Torus { width, height, .. } => (x as usize % width, y as usize % height),
+                Placement::Disjoint => (x as usize, y as usize),
+            })
         })
         .collect();
     out.sort_unstable();
@@ -83,9 +88,11 @@ fn period_shifts(
     out
 }
 
-/// Picks `count` pairwise disjoint tiles from `pool` (best q first) that minimise mean wrap
-/// cost plus mean cross-seam cost. `step` > 1 is the sample's period. Returns `None` when no
-/// disjoint set of that size exists in the pool.
+/// Picks `count` tiles from `pool` (best q first), pairwise apart as `placement` requires, that
+/// minimise mean wrap cost plus mean cross-seam cost. `step` > 1 is the sample's period.
+/// Returns `None` when no such set of that size exists in the pool.
+// Each argument is an independent analysis quantity; a struct would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn select_sources(
     f: &FeatureImage,
     pool: &[ToroidalTile],
@@ -94,13 +101,14 @@ pub fn select_sources(
     overlap: usize,
     band: usize,
     gbar: f64,
+    placement: &Placement,
 ) -> Option<Vec<ToroidalTile>> {
     let first = pool.first()?;
     let t = first.size;
     let side = t + overlap;
     let mut cands: Vec<ToroidalTile> = pool.iter().take(POOL_PER_KIND).cloned().collect();
     if step > 1 {
-        let shifts = period_shifts(f, first, step, side);
+        let shifts = period_shifts(f, first, step, side, placement);
         let mut shifted: Vec<ToroidalTile> = shifts
             .par_iter()
             .map(|&(x, y)| double_toroidal(f, x, y, t, overlap, gbar))
@@ -124,7 +132,7 @@ pub fn select_sources(
     let bands = seam_band(t, band);
     let norm = 1.0 / (4.0 * 2.0 * t as f64 * gbar.max(1e-30));
     let disjoint = |a: usize, b: usize| {
-        !regions_overlap(
+        placement.apart(
             (cands[a].origin_x, cands[a].origin_y),
             (cands[b].origin_x, cands[b].origin_y),
             side,

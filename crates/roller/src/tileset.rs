@@ -10,7 +10,7 @@ use crate::hash::{corner_hash, pick, seed_key};
 use crate::{AnalysisParams, AnalysisReport, RollerError};
 
 /// Bump when the analysis or the file layout changes: old caches then stop matching.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"BTFROLL\0";
 
 /// A complete tile set: the enlarged texture at integer texel (x, y) is the sample texel
