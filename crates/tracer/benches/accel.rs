@@ -5,14 +5,27 @@
 //! spaced 2.5 apart: dense, short rays). Criterion reports the throughput in elements (rays) per
 //! second; the hit fraction of each layout is printed once.
 //!
+//! `diffuse_*` is the path tracer's workload and the one the research probe measured (cosine rays
+//! leaving a surface): the origins are the closest hits of the random rays, offset along the
+//! geometric normal to the side the ray came from, with cosine-distributed directions about that
+//! normal. Random rays from empty space are harder than that: they start far from any surface,
+//! cross many overlapping sphere boxes, and in `scattered` a third of them traverse the whole
+//! scene without hitting anything. Ray generation is never timed (the rays are made up front).
+//!
+//! Criterion times wall clock, which on a shared, loaded machine counts time the thread spent
+//! waiting for a core. So each layout also prints per-thread figures from CPU time actually run
+//! (`/proc/self/task/*/schedstat`, ns resolution; Linux only, skipped elsewhere): those are the
+//! numbers to compare with other machines' single-thread figures.
+//!
 //! Run: `cargo bench -p tracer --bench accel` (`-- --test` for a quick smoke run).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use std::hint::black_box;
 use tracer::accel::Accel;
+use tracer::frame::Frame;
 use tracer::sampler::Sampler;
-use tracer::sampling::uniform_sphere;
+use tracer::sampling::{cosine_hemisphere, uniform_sphere};
 
 const SPHERES: u32 = 1000;
 const SEGMENTS: u32 = 32;
@@ -93,6 +106,9 @@ fn rays(extent: f32) -> Vec<(Vec3, Vec3)> {
 }
 
 fn bench(c: &mut Criterion) {
+    if !std::env::args().any(|a| a == "--test") {
+        calibration();
+    }
     for grid in [false, true] {
         bench_layout(c, grid);
     }
@@ -127,6 +143,11 @@ fn bench_layout(c: &mut Criterion, grid: bool) {
         tris.len(),
         100.0 * hits as f64 / rays.len() as f64
     );
+    let diffuse = diffuse_rays(&accel, &tris, &rays);
+    // `-- --test` is a smoke run: skip the extra timed passes.
+    if !std::env::args().any(|a| a == "--test") {
+        cpu_report(name, &tris, &one_thread, &accel, &rays, &diffuse);
+    }
     g.throughput(Throughput::Elements(rays.len() as u64));
     g.bench_function("closest_hit_1_thread", |b| {
         b.iter(|| {
@@ -146,7 +167,145 @@ fn bench_layout(c: &mut Criterion, grid: bool) {
             black_box(blocked)
         })
     });
+    g.throughput(Throughput::Elements(diffuse.len() as u64));
+    g.bench_function("diffuse_closest_hit_1_thread", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for &(o, d) in &diffuse {
+                hits += accel.closest(o, d, 0.0, f32::INFINITY).is_some() as u32;
+            }
+            black_box(hits)
+        })
+    });
+    g.bench_function("diffuse_shadow_1_thread", |b| {
+        b.iter(|| {
+            let mut blocked = 0u32;
+            for &(o, d) in &diffuse {
+                blocked += accel.occluded(o, d, 0.0, f32::INFINITY) as u32;
+            }
+            black_box(blocked)
+        })
+    });
     g.finish();
+}
+
+/// The research probe's workload (rust-anchors.md §1.6: obvhs's 512² demo terrain, 524 k
+/// triangles, cosine rays leaving the surface upwards), timed the same way, so that figures from
+/// this run can be compared with the probe's on the machine's current state.
+fn calibration() {
+    let tris: Vec<[Vec3; 3]> = obvhs::test_util::geometry::demoscene(512, 0)
+        .iter()
+        .map(|t| [t.v0.into(), t.v1.into(), t.v2.into()])
+        .collect();
+    let accel = Accel::build(&tris);
+    let mut s = Sampler::new(5, 0, 0);
+    let rays: Vec<(Vec3, Vec3)> = (0..RAYS)
+        .filter_map(|_| {
+            let t = tris[((s.next_f32() * tris.len() as f32) as usize).min(tris.len() - 1)];
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).try_normalize()?;
+            let n = if n.y < 0.0 { -n } else { n };
+            let b = tracer::sampling::uniform_triangle(s.next_2d());
+            let p = t[0] * (1.0 - b.x - b.y) + t[1] * b.x + t[2] * b.y + n * 1e-4;
+            Some((
+                p,
+                Frame::from_normal(n).to_world(cosine_hemisphere(s.next_2d())),
+            ))
+        })
+        .collect();
+    let mut hits = 0;
+    let Some(sec) = cpu_seconds(|| {
+        hits = rays
+            .iter()
+            .filter(|&&(o, d)| accel.closest(o, d, 0.0, f32::INFINITY).is_some())
+            .count();
+    }) else {
+        return;
+    };
+    println!(
+        "probe terrain ({} triangles, CPU time, 1 thread): diffuse closest {:.2} Mrays/s, {:.1} % hit",
+        tris.len(),
+        rays.len() as f64 / sec * 1e-6,
+        100.0 * hits as f64 / rays.len() as f64
+    );
+}
+
+/// CPU time run so far by all of this process's threads, in ns (None off Linux).
+fn cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
+}
+
+/// CPU seconds taken by `f` (best of three, to drop one-off page faults and cold caches).
+fn cpu_seconds(mut f: impl FnMut()) -> Option<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t0 = cpu_ns()?;
+        f();
+        best = best.min((cpu_ns()? - t0) as f64 * 1e-9);
+    }
+    Some(best)
+}
+
+/// Prints build CPU time and per-thread Mrays/s measured in CPU time.
+fn cpu_report(
+    name: &str,
+    tris: &[[Vec3; 3]],
+    one_thread: &rayon::ThreadPool,
+    accel: &Accel,
+    rays: &[(Vec3, Vec3)],
+    diffuse: &[(Vec3, Vec3)],
+) {
+    let Some(build) = cpu_seconds(|| {
+        one_thread.install(|| black_box(Accel::build(tris)));
+    }) else {
+        return;
+    };
+    let mrays = |rays: &[(Vec3, Vec3)], shadow: bool| {
+        let s = cpu_seconds(|| {
+            let mut n = 0u32;
+            for &(o, d) in rays {
+                n += if shadow {
+                    accel.occluded(o, d, 0.0, f32::INFINITY)
+                } else {
+                    accel.closest(o, d, 0.0, f32::INFINITY).is_some()
+                } as u32;
+            }
+            black_box(n);
+        })
+        .unwrap_or(f64::NAN);
+        rays.len() as f64 / s * 1e-6
+    };
+    println!(
+        "{name} (CPU time, 1 thread): build {build:.2} s; random rays: closest {:.2}, shadow {:.2} \
+         Mrays/s; diffuse rays ({} of them): closest {:.2}, shadow {:.2} Mrays/s",
+        mrays(rays, false),
+        mrays(rays, true),
+        diffuse.len(),
+        mrays(diffuse, false),
+        mrays(diffuse, true),
+    );
+}
+
+/// Cosine-distributed rays leaving the surface at the closest hits of `rays`.
+fn diffuse_rays(accel: &Accel, tris: &[[Vec3; 3]], rays: &[(Vec3, Vec3)]) -> Vec<(Vec3, Vec3)> {
+    let mut s = Sampler::new(9, 0, 0);
+    rays.iter()
+        .filter_map(|&(o, d)| {
+            let h = accel.closest(o, d, 0.0, f32::INFINITY)?;
+            let t = tris[h.triangle as usize];
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).try_normalize()?;
+            let n = if n.dot(d) > 0.0 { -n } else { n };
+            let p = o + d * h.t + n * 1e-4;
+            Some((
+                p,
+                Frame::from_normal(n).to_world(cosine_hemisphere(s.next_2d())),
+            ))
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench);
