@@ -99,6 +99,31 @@ impl Manifest {
                 }
             }
         }
+        // serde reads a JSON number beyond f32 range (1e39) as ±inf; such a value poisons every
+        // mean and angle downstream, and `save` would write it as `null`, which does not read back.
+        let finite = |what: String, v: &[f32]| {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(bad(format!(
+                    "{what} = {v:?} is beyond single-precision range; write a finite number"
+                )))
+            }
+        };
+        finite("azimuth.offset_deg".into(), &[m.azimuth.offset_deg])?;
+        if let Some(v) = &m.sample_size_mm {
+            finite("sample_size_mm".into(), v)?;
+        }
+        if let Some(v) = &m.mean_color {
+            finite("mean_color".into(), v)?;
+        }
+        for s in &m.slices {
+            finite(format!("{}: phi_light", s.file), &[s.phi_light])?;
+            finite(format!("{}: phi_view", s.file), &[s.phi_view])?;
+            if let Some(v) = &s.mean {
+                finite(format!("{}: mean", s.file), v)?;
+            }
+        }
         Ok(m)
     }
 
@@ -111,5 +136,46 @@ impl Manifest {
         let tmp = path.with_extension("json.tmp");
         std::fs::write(&tmp, text).map_err(|e| BtfError::io(&tmp, &e))?;
         std::fs::rename(&tmp, path).map_err(|e| BtfError::io(path, &e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_beyond_f32_range_are_refused_not_read_as_infinity() {
+        // Found while fuzzing `Manifest::parse`: 1e300 was accepted as +inf and did not round-trip.
+        let text = |field: &str| {
+            format!(
+                r#"{{"format_version": 1, "width": 2, "height": 2, {field}
+                "slices": [{{"theta_light": 0, "phi_light": PL, "theta_view": 0, "phi_view": 0,
+                "file": "a.png", "mean": MEAN}}]}}"#
+            )
+        };
+        let path = Path::new("d/btf.json");
+        let ok = text("")
+            .replace("PL", "0")
+            .replace("MEAN", "[0.5, 0.5, 0.5]");
+        assert!(Manifest::parse(&ok, path).is_ok());
+        for bad in [
+            text("").replace("PL", "1e39").replace("MEAN", "null"),
+            text("").replace("PL", "0").replace("MEAN", "[1e300, 0, 0]"),
+            text(r#""mean_color": [0, -1e40, 0],"#)
+                .replace("PL", "0")
+                .replace("MEAN", "null"),
+            text(r#""sample_size_mm": [1e39, 1],"#)
+                .replace("PL", "0")
+                .replace("MEAN", "null"),
+            text(r#""azimuth": {"offset_deg": -1e39, "mirrored": true},"#)
+                .replace("PL", "0")
+                .replace("MEAN", "null"),
+        ] {
+            let msg = Manifest::parse(&bad, path).unwrap_err().to_string();
+            assert!(
+                msg.contains("d/btf.json") && msg.contains("finite"),
+                "{msg}\n{bad}"
+            );
+        }
     }
 }

@@ -66,6 +66,38 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         }
         Ok(())
     };
+    // gltf 1.4.1 subtracts the 12-byte header from the declared GLB length unchecked (an
+    // overflow panic with debug assertions, found by the `scene` fuzz target): refuse it first.
+    if let Some(&[a, b, c, d]) = bytes.get(8..12).filter(|_| bytes.starts_with(b"glTF")) {
+        let length = u32::from_le_bytes([a, b, c, d]);
+        if length < 12 {
+            return Err(gltf_err(format!(
+                "the GLB header declares a total length of {length} bytes, less than the header \
+                 itself; the file is corrupt: re-export it"
+            )));
+        }
+    }
+    // gltf-json 1.4.1 validation indexes the POSITION accessor before checking the index exists
+    // (a panic found by the `scene` fuzz target): check attribute indices on the raw document.
+    if let Ok(raw) = gltf::Gltf::from_slice_without_validation(bytes) {
+        let json = raw.document.as_json();
+        for (m, mesh) in json.meshes.iter().enumerate() {
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                if let Some(a) = prim
+                    .attributes
+                    .values()
+                    .find(|a| a.value() >= json.accessors.len())
+                {
+                    return Err(gltf_err(format!(
+                        "mesh {m} primitive {p} uses accessor {}, but the file has {} accessors; \
+                         the file is corrupt: re-export it",
+                        a.value(),
+                        json.accessors.len()
+                    )));
+                }
+            }
+        }
+    }
     let gltf = match gltf::Gltf::from_slice(bytes) {
         Ok(g) => g,
         Err(e) => {
@@ -155,6 +187,19 @@ fn load_images(
     buffers: &[gltf::buffer::Data],
     path: &Path,
 ) -> Result<Vec<Image>> {
+    // gltf 1.4.1 `Image::source` unwraps a missing mimeType (bufferView images) or uri (found by
+    // the `scene` fuzz target): the spec requires them, so refuse the file before asking.
+    for (i, img) in doc.as_json().images.iter().enumerate() {
+        let problem = match (&img.buffer_view, &img.mime_type, &img.uri) {
+            (Some(_), None, _) => "has a bufferView but no mimeType (image/png or image/jpeg)",
+            (None, _, None) => "has neither a uri nor a bufferView",
+            _ => continue,
+        };
+        return Err(TracerError::Image {
+            path: path.to_path_buf(),
+            message: format!("image {i} {problem}; the file is invalid: re-export it"),
+        });
+    }
     let sources: Vec<gltf::Image> = doc.images().collect();
     sources
         .par_iter()
@@ -655,6 +700,51 @@ fn generate_tangents(p: &[Vec3], n: &[Vec3], uv: &[Vec2], tris: &[[u32; 3]]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn attribute_accessor_out_of_range_is_an_error() {
+        // The `scene` fuzz target's third crash: POSITION names accessor 2 of none.
+        let json = r#"{"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 2}}]}]}"#;
+        let msg = load_gltf_slice(json.as_bytes(), Path::new("acc.gltf"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("acc.gltf") && msg.contains("accessor 2"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn image_without_mime_type_or_source_is_an_error() {
+        // The `scene` fuzz target's second crash: a bufferView image without mimeType.
+        for image in [r#"{"bufferView": 0}"#, r#"{"name": "nothing"}"#] {
+            let json = format!(
+                r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": []}}],
+                "buffers": [{{"byteLength": 4, "uri": "data:application/octet-stream;base64,AAAAAA=="}}],
+                "bufferViews": [{{"buffer": 0, "byteLength": 4}}], "images": [{image}]}}"#
+            );
+            let err = load_gltf_slice(json.as_bytes(), Path::new("img.gltf")).unwrap_err();
+            let msg = err.to_string();
+            assert!(msg.contains("img.gltf") && msg.contains("image 0"), "{msg}");
+        }
+    }
+
+    #[test]
+    fn glb_header_length_below_header_size_is_an_error() {
+        // The `scene` fuzz target's first crash: GLB magic, version 0xffffffff, length 2.
+        let mut bytes = b"glTF\xff\xff\xff\xff\x02\x00\x00\x00".to_vec();
+        bytes.extend_from_slice(b"\x8c\x19\x00\x00JSON{\"asset\":{\"version\":\"2.0\"}}");
+        for length in [0u32, 2, 11] {
+            bytes[8..12].copy_from_slice(&length.to_le_bytes());
+            let err = load_gltf_slice(&bytes, Path::new("short.glb")).unwrap_err();
+            let msg = err.to_string();
+            assert!(
+                msg.contains("short.glb") && msg.contains("GLB header"),
+                "{msg}"
+            );
+        }
+    }
 
     #[test]
     fn required_unsupported_extension_is_named() {
