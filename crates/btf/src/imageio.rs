@@ -69,6 +69,24 @@ pub fn probe(p: &Path) -> Result<(u32, u32, SampleKind), BtfError> {
     }
 }
 
+/// Refuses float slices holding NaN, infinite or negative values rather than altering them:
+/// such values mean a broken HDR merge, and silently clamping them would change the measurement.
+fn check_radiance(p: &Path, values: &[f32]) -> Result<(), BtfError> {
+    let non_finite = values.iter().filter(|v| !v.is_finite()).count();
+    let negative = values.iter().filter(|v| **v < 0.0).count();
+    if non_finite + negative == 0 {
+        return Ok(());
+    }
+    Err(decode_err(
+        p,
+        format!(
+            "{non_finite} of {} values are NaN or infinite and {negative} are negative; a BTF slice must hold \
+             finite, non-negative radiance: fix the HDR merge or clamp the slice (btf-trace does not alter measurements)",
+            values.len()
+        ),
+    ))
+}
+
 /// Decodes an image file into a slice stored as `kind` (converting when the file differs).
 pub fn decode(p: &Path, kind: SampleKind, encoding: Encoding) -> Result<Slice, BtfError> {
     let (w, h, data) = match FileKind::from_path(p) {
@@ -89,6 +107,7 @@ pub fn decode(p: &Path, kind: SampleKind, encoding: Encoding) -> Result<Slice, B
             .map_err(|e| decode_err(p, e))?;
             let size = img.layer_data.size;
             let (_, px) = img.layer_data.channel_data.pixels;
+            check_radiance(p, &px)?;
             (size.0 as u32, size.1 as u32, SliceData::F32(px))
         }
         _ => {

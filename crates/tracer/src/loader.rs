@@ -79,6 +79,25 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
     };
     check_required(&gltf.document)?;
     let doc = gltf.document;
+    for buffer in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source()
+            && !uri.starts_with("data:")
+            && let Some(base) = base
+        {
+            let file = base.join(
+                urlencoding::decode(uri)
+                    .map(|c| c.into_owned())
+                    .unwrap_or_else(|_| uri.to_string()),
+            );
+            if !file.is_file() {
+                return Err(gltf_err(format!(
+                    "buffer {} refers to {uri}, which is not at {}; copy the .bin file next to the scene or re-export as .glb",
+                    buffer.index(),
+                    file.display()
+                )));
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&doc, base, gltf.blob).map_err(|e| {
         gltf_err(format!(
             "cannot load buffers: {e} (check that the .bin files are next to it)"
