@@ -400,7 +400,7 @@ impl SceneBuilder {
         if dropped_area > 0 {
             self.warn(format!("{dropped_area} zero-area triangles skipped"));
         }
-        let uv_degenerate = self.scene.triangles[first as usize..]
+        let uv_degenerate = self.scene.triangles[first..]
             .iter()
             .filter(|t| t.flags & flags::UV0 != 0 && t.flags & flags::UV_DEGENERATE != 0)
             .count();
