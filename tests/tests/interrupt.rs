@@ -15,14 +15,19 @@ fn interrupt_with(signal: &str) {
     let out = tmp.join("partial.exr");
     let mut child = Command::new(btf_trace_bin())
         .arg(&scene)
-        .args(["--width", "48", "--height", "48", "--spp", "200000", "--env", "0.5", "-o"])
+        .args([
+            "--width", "48", "--height", "48", "--spp", "200000", "--env", "0.5", "-o",
+        ])
         .arg(&out)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    assert!(child.try_wait().unwrap().is_none(), "the render ended before the signal");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the render ended before the signal"
+    );
     let sent = Instant::now();
     let status = Command::new("kill")
         .args([&format!("-{signal}"), &child.id().to_string()])
@@ -34,7 +39,10 @@ fn interrupt_with(signal: &str) {
         if let Some(s) = child.try_wait().unwrap() {
             break s;
         }
-        assert!(Instant::now() < deadline, "still running 5 s after SIG{signal}");
+        assert!(
+            Instant::now() < deadline,
+            "still running 5 s after SIG{signal}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     };
     let took = sent.elapsed();

@@ -136,13 +136,25 @@ fn main() {
             r.budget as f64 / 1048576.0
         );
     }
+    // At the minimum nearly every evaluation decodes slices: measure it on a small image and
+    // compare with the full cache on the same image.
+    let tiny = RenderSettings {
+        width: 48,
+        height: 32,
+        spp: 1,
+        ..rs.clone()
+    };
     let slice = 64 * 64 * 3;
-    let minimum = median(&|| run(&scene, &with(BtfMode::Full, 2 * 9 * slice), &rs));
+    let tiny_full = run(&scene, &with(BtfMode::Full, full_bytes * 2), &tiny);
+    let minimum = run(&scene, &with(BtfMode::Full, 2 * 9 * slice), &tiny);
     println!(
-        "3. minimum budget (9 slices per dataset): {:.3} % hits, {} evictions, {:.2} s = {:.2}x the full-cache time",
+        "3. minimum budget (9 slices per dataset), {}x{} at 1 spp: {:.3} % hits, {} evictions, {:.2} s vs {:.2} s with the full cache = {:.1}x",
+        tiny.width,
+        tiny.height,
         100.0 * minimum.hit_rate,
         minimum.evictions,
         minimum.time.as_secs_f64(),
-        minimum.time.as_secs_f64() / full.time.as_secs_f64()
+        tiny_full.time.as_secs_f64(),
+        minimum.time.as_secs_f64() / tiny_full.time.as_secs_f64()
     );
 }

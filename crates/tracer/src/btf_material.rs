@@ -403,3 +403,63 @@ impl Bxdf for BtfBsdf {
         self.material.pdf(wo, wi)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampler::Sampler;
+
+    fn dataset() -> (tempfile::TempDir, Arc<Btf>) {
+        let dir = tempfile::tempdir().unwrap();
+        let opts = btf::SynthOptions {
+            material: btf::SynthMaterial::Corduroy,
+            size: 8,
+            lights: btf::DirectionSpec::coarse(),
+            views: btf::DirectionSpec::coarse(),
+            format: btf::FileKind::Png,
+            ..btf::SynthOptions::default()
+        };
+        btf::synthesize(dir.path(), &opts).unwrap();
+        let b = Btf::open(dir.path(), btf::BtfOptions::default()).unwrap();
+        (dir, Arc::new(b))
+    }
+
+    /// The tabulated sampler is a density: it integrates to one over the hemisphere, `sample`
+    /// reports the density `pdf` gives, and f/pdf stays bounded by 2π·B/ε.
+    #[test]
+    fn tabulated_sampler_is_a_bounded_density() {
+        let (_dir, b) = dataset();
+        let table = b.mean_reflectance_table().unwrap().to_vec();
+        let s = BtfSampler::new(&b, &table);
+        let mut rng = Sampler::new(7, 0, 0);
+        for k in 0..6 {
+            let t = 0.1 + 1.3 * k as f32 / 6.0;
+            let wo = Vec3::new(t.sin() * 0.6, t.sin() * 0.8, t.cos()).normalize();
+            // ∫ pdf dω by uniform hemisphere sampling.
+            let n = 40_000;
+            let mut integral = 0.0f64;
+            for _ in 0..n {
+                let u = rng.next_2d();
+                let z = u.x;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let wi = Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z);
+                integral += (s.pdf(&b, wo, wi) * TAU) as f64;
+            }
+            integral /= n as f64;
+            assert!(
+                (integral - 1.0).abs() < 0.03,
+                "∫pdf = {integral} for wo {wo}"
+            );
+            for _ in 0..2000 {
+                let (wi, pdf) = s.sample(&b, wo, rng.next_2d(), rng.next_f32()).unwrap();
+                assert!(wi.z > 0.0 && (wi.length() - 1.0).abs() < 1e-4);
+                let again = s.pdf(&b, wo, wi);
+                assert!(
+                    (pdf - again).abs() <= 1e-4 * pdf.max(1.0),
+                    "{pdf} vs {again}"
+                );
+                assert!(pdf >= UNIFORM_FRACTION / TAU * 0.999);
+            }
+        }
+    }
+}
