@@ -558,6 +558,14 @@ impl LoadCtx<'_> {
             ));
             return;
         }
+        // gltf's reader asserts (debug) or misreads (release) an accessor whose type does not fit
+        // its attribute: refuse such files before reading (found by the `scene` fuzz target).
+        if let Some(message) = accessor_type_error(prim) {
+            self.fail(format!(
+                "mesh {mesh_name}: {message}; the file is corrupt: re-export it"
+            ));
+            return;
+        }
         let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
         let Some(positions) = reader.read_positions() else {
             self.builder.warn(format!(
@@ -679,6 +687,52 @@ impl LoadCtx<'_> {
     }
 }
 
+/// The first attribute or index accessor whose type the glTF specification forbids for it.
+fn accessor_type_error(prim: &gltf::Primitive) -> Option<String> {
+    use gltf::Semantic;
+    use gltf::accessor::{DataType, Dimensions};
+    for (semantic, acc) in prim.attributes() {
+        let (dims, ty) = (acc.dimensions(), acc.data_type());
+        let (ok, want) = match semantic {
+            Semantic::Positions | Semantic::Normals => (
+                dims == Dimensions::Vec3 && ty == DataType::F32,
+                "VEC3 FLOAT",
+            ),
+            Semantic::Tangents => (
+                dims == Dimensions::Vec4 && ty == DataType::F32,
+                "VEC4 FLOAT",
+            ),
+            Semantic::TexCoords(_) => (
+                dims == Dimensions::Vec2
+                    && matches!(ty, DataType::F32 | DataType::U8 | DataType::U16),
+                "VEC2 FLOAT, UNSIGNED_BYTE or UNSIGNED_SHORT",
+            ),
+            _ => (true, ""),
+        };
+        if !ok {
+            return Some(format!(
+                "attribute {semantic:?} uses accessor {} of type {dims:?} {ty:?}, but glTF requires {want}",
+                acc.index()
+            ));
+        }
+    }
+    if let Some(acc) = prim.indices()
+        && (acc.dimensions() != Dimensions::Scalar
+            || !matches!(
+                acc.data_type(),
+                DataType::U8 | DataType::U16 | DataType::U32
+            ))
+    {
+        return Some(format!(
+            "indices use accessor {} of type {:?} {:?}, but glTF requires SCALAR UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
+            acc.index(),
+            acc.dimensions(),
+            acc.data_type()
+        ));
+    }
+    None
+}
+
 /// Per-vertex tangents: the area-weighted sum of adjacent triangles' dP/du made orthogonal to the
 /// vertex normal, with handedness w chosen so that (n × t)·w points toward *decreasing* v (glTF's
 /// bitangent convention).
@@ -747,6 +801,25 @@ mod tests {
             let msg = err.to_string();
             assert!(msg.contains("img.gltf") && msg.contains("image 0"), "{msg}");
         }
+    }
+
+    /// The `scene` fuzz target's fifth finding: an attribute accessor of the wrong type (there a
+    /// SCALAR UNSIGNED_SHORT NORMAL), which gltf's reader asserts on.
+    #[test]
+    fn attribute_of_the_wrong_accessor_type_is_an_error() {
+        // POSITION is right; NORMAL is VEC2 UNSIGNED_SHORT (48 bytes of zeros serve both).
+        let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+            "meshes":[{"name":"m","primitives":[{"attributes":{"POSITION":0,"NORMAL":1}}]}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]},
+                         {"bufferView":0,"componentType":5123,"count":3,"type":"VEC2"}],
+            "bufferViews":[{"buffer":0,"byteLength":36}],
+            "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}]}"#;
+        let err = load_gltf_slice(json.as_bytes(), Path::new("typed.gltf")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("typed.gltf") && msg.contains("VEC3 FLOAT") && msg.contains("mesh m"),
+            "{msg}"
+        );
     }
 
     #[test]
