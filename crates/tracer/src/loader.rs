@@ -223,6 +223,25 @@ fn load_images(
     sources
         .par_iter()
         .map(|img| {
+            // gltf 1.4.1 slices the buffer unchecked for bufferView images (found by the `scene`
+            // fuzz target): check the view lies inside the data that was actually loaded.
+            if let gltf::image::Source::View { view, .. } = img.source() {
+                let have = buffers.get(view.buffer().index()).map_or(0, |b| b.0.len());
+                let end = view.offset().checked_add(view.length());
+                if end.is_none_or(|e| e > have) {
+                    return Err(TracerError::Image {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "image {} lies in bufferView {} at bytes {}..{}, past the end of its {have}-byte buffer; \
+                             the file is corrupt: re-export it",
+                            img.index(),
+                            view.index(),
+                            view.offset(),
+                            view.offset().saturating_add(view.length())
+                        ),
+                    });
+                }
+            }
             let data =
                 gltf::image::Data::from_source(img.source(), base, buffers).map_err(|e| {
                     TracerError::Image {
@@ -801,6 +820,20 @@ mod tests {
             let msg = err.to_string();
             assert!(msg.contains("img.gltf") && msg.contains("image 0"), "{msg}");
         }
+    }
+
+    /// The `scene` fuzz target's sixth finding: an image bufferView past the end of its buffer.
+    #[test]
+    fn image_view_past_the_buffer_end_is_an_error() {
+        let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[]}],
+            "images":[{"bufferView":0,"mimeType":"image/png"}],
+            "bufferViews":[{"buffer":0,"byteOffset":4,"byteLength":8}],
+            "buffers":[{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAAAA="}]}"#;
+        // Validation or our own check may catch it first: either way an error naming the file.
+        let msg = load_gltf_slice(json.as_bytes(), Path::new("view.gltf"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("view.gltf"), "{msg}");
     }
 
     /// The `scene` fuzz target's fifth finding: an attribute accessor of the wrong type (there a
