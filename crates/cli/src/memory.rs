@@ -66,21 +66,8 @@ fn parse_meminfo_available(text: &str) -> Option<u64> {
     Some(kib * 1024)
 }
 
-/// Formats a byte count with a binary suffix, as the `--btf-cache` flag accepts it.
-pub fn human_bytes(bytes: u64) -> String {
-    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
-    let mut value = bytes as f64;
-    let mut unit = 0;
-    while value >= 1024.0 && unit + 1 < UNITS.len() {
-        value /= 1024.0;
-        unit += 1;
-    }
-    if unit == 0 {
-        format!("{bytes} B")
-    } else {
-        format!("{value:.1} {}", UNITS[unit])
-    }
-}
+/// Byte counts are printed the way `btf-trace info` prints them.
+pub use btf::info::human_bytes;
 
 #[cfg(test)]
 mod tests {
