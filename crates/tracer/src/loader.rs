@@ -585,6 +585,21 @@ impl LoadCtx<'_> {
             ));
             return;
         }
+        // gltf's reader indexes and subtracts unchecked (a stride below the element size, a count of
+        // zero, a view past its buffer: panics found by the `scene` fuzz target): check the layout
+        // of every accessor it will read first.
+        let buffer_len = |b: gltf::Buffer| self.buffers.get(b.index()).map_or(0, |d| d.0.len());
+        if let Some(message) = prim
+            .attributes()
+            .map(|(_, a)| a)
+            .chain(prim.indices())
+            .find_map(|a| accessor_layout_error(&a, &buffer_len))
+        {
+            self.fail(format!(
+                "mesh {mesh_name}: {message}; the file is corrupt: re-export it"
+            ));
+            return;
+        }
         let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
         let Some(positions) = reader.read_positions() else {
             self.builder.warn(format!(
@@ -752,6 +767,92 @@ fn accessor_type_error(prim: &gltf::Primitive) -> Option<String> {
     None
 }
 
+/// Why reading accessor `acc` would go outside its data, if it would: each element, sparse index
+/// and sparse value must lie inside its buffer view, and each view inside its buffer.
+fn accessor_layout_error(
+    acc: &gltf::Accessor,
+    buffer_len: &dyn Fn(gltf::Buffer) -> usize,
+) -> Option<String> {
+    let id = acc.index();
+    // Bytes `count` elements of `size` bytes at `offset` with `stride` span, if that fits in usize.
+    let span = |offset: usize, count: usize, size: usize, stride: usize| {
+        stride
+            .checked_mul(count.checked_sub(1)?)?
+            .checked_add(size)?
+            .checked_add(offset)
+    };
+    let check_view = |what: &str,
+                      view: gltf::buffer::View,
+                      offset: usize,
+                      count: usize,
+                      size: usize|
+     -> Option<String> {
+        let stride = view.stride().unwrap_or(size);
+        if stride < size {
+            return Some(format!(
+                "accessor {id}: {what} has a byteStride of {stride} bytes, less than its {size}-byte elements"
+            ));
+        }
+        if count == 0 {
+            return Some(format!("accessor {id}: {what} has a count of 0"));
+        }
+        let fits_view = span(offset, count, size, stride).is_some_and(|end| end <= view.length());
+        if !fits_view {
+            return Some(format!(
+                "accessor {id}: {what} ({count} × {size} bytes, stride {stride}, offset {offset}) does not fit \
+                 in bufferView {} of {} bytes",
+                view.index(),
+                view.length()
+            ));
+        }
+        let have = buffer_len(view.buffer());
+        if view
+            .offset()
+            .checked_add(view.length())
+            .is_none_or(|end| end > have)
+        {
+            return Some(format!(
+                "bufferView {} (bytes {}..+{}) runs past the end of buffer {} ({have} bytes)",
+                view.index(),
+                view.offset(),
+                view.length(),
+                view.buffer().index()
+            ));
+        }
+        None
+    };
+    if acc.count() == 0 {
+        return Some(format!("accessor {id} has a count of 0"));
+    }
+    if let Some(view) = acc.view()
+        && let Some(e) = check_view("the data", view, acc.offset(), acc.count(), acc.size())
+    {
+        return Some(e);
+    }
+    if let Some(sparse) = acc.sparse() {
+        let n = sparse.count();
+        let idx = sparse.indices();
+        let vals = sparse.values();
+        return check_view(
+            "the sparse indices",
+            idx.view(),
+            idx.offset(),
+            n,
+            idx.index_type().size(),
+        )
+        .or_else(|| {
+            check_view(
+                "the sparse values",
+                vals.view(),
+                vals.offset(),
+                n,
+                acc.size(),
+            )
+        });
+    }
+    None
+}
+
 /// Per-vertex tangents: the area-weighted sum of adjacent triangles' dP/du made orthogonal to the
 /// vertex normal, with handedness w chosen so that (n × t)·w points toward *decreasing* v (glTF's
 /// bitangent convention).
@@ -834,6 +935,60 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("view.gltf"), "{msg}");
+    }
+
+    /// The `scene` fuzz target's seventh finding: a bufferView byteStride below the element size
+    /// (10 for a VEC3 FLOAT), which gltf's reader asserts on; and its neighbours, a count of zero
+    /// and an accessor past its view.
+    #[test]
+    fn accessor_layouts_that_leave_their_data_are_errors() {
+        let scene = |accessor: &str, view: &str| {
+            format!(
+                r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+                "meshes":[{{"name":"m","primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+                "accessors":[{accessor}],
+                "bufferViews":[{view}],
+                "buffers":[{{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}}]}}"#
+            )
+        };
+        let pos = |count: u32, offset: u32| {
+            format!(
+                r#"{{"bufferView":0,"byteOffset":{offset},"componentType":5126,"count":{count},"type":"VEC3","min":[0,0,0],"max":[0,0,0]}}"#
+            )
+        };
+        let cases = [
+            (
+                pos(3, 0),
+                r#"{"buffer":0,"byteLength":36,"byteStride":10}"#.to_string(),
+                "byteStride of 10",
+            ),
+            (
+                pos(0, 0),
+                r#"{"buffer":0,"byteLength":36}"#.to_string(),
+                "count of 0",
+            ),
+            (
+                pos(3, 4),
+                r#"{"buffer":0,"byteLength":36}"#.to_string(),
+                "does not fit",
+            ),
+            (
+                pos(2, 0),
+                r#"{"buffer":0,"byteOffset":20,"byteLength":24}"#.to_string(),
+                "past the end of buffer 0",
+            ),
+        ];
+        for (accessor, view, want) in cases {
+            let json = scene(&accessor, &view);
+            let msg = match load_gltf_slice(json.as_bytes(), Path::new("layout.gltf")) {
+                Ok(_) => panic!("{want}: loaded"),
+                Err(e) => e.to_string(),
+            };
+            assert!(
+                msg.contains("layout.gltf") && msg.contains(want),
+                "{want}: {msg}"
+            );
+        }
     }
 
     /// The `scene` fuzz target's fifth finding: an attribute accessor of the wrong type (there a
