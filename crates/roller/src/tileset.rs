@@ -136,6 +136,35 @@ impl TileSet {
         (p & 0xffff, p >> 16)
     }
 
+    /// [`TileSet::lookup`] at (x, y), (x + 1, y), (x, y + 1) and (x + 1, y + 1), the four taps of a
+    /// bilinear filter: one tile computation when the quad lies inside one tile (the common case).
+    #[inline]
+    pub fn lookup_quad(&self, x: i64, y: i64) -> [(u32, u32); 4] {
+        let (tw, th) = (self.tile_width as usize, self.tile_height as usize);
+        let (i, lx) = self.div_x.div_rem(x);
+        let (j, ly) = self.div_y.div_rem(y);
+        let (lx, ly) = (lx as usize, ly as usize);
+        if lx + 1 >= tw || ly + 1 >= th {
+            return [
+                self.lookup(x, y),
+                self.lookup(x + 1, y),
+                self.lookup(x, y + 1),
+                self.lookup(x + 1, y + 1),
+            ];
+        }
+        let id = if self.colours == 1 {
+            0
+        } else {
+            self.tile_id(i, j)
+        };
+        let row = (id * th + ly) * tw + lx;
+        let at = |k: usize| {
+            let p = self.maps[k];
+            (p & 0xffff, p >> 16)
+        };
+        [at(row), at(row + 1), at(row + tw), at(row + tw + 1)]
+    }
+
     /// The same tiles with another corner hash seed, e.g. one per material instance, so that
     /// two surfaces using one analysis do not show the same tiling. The analysis itself does
     /// not depend on the seed.

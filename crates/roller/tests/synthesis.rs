@@ -65,6 +65,21 @@ proptest! {
             }
         }
     }
+
+    /// `lookup_quad` is the four single lookups, inside tiles and across their edges and corners.
+    #[test]
+    fn lookup_quad_is_four_lookups(x0 in -1_000_000_000i64..1_000_000_000, y0 in -1_000_000_000i64..1_000_000_000, seed in any::<u64>(), colours in 1u32..=3) {
+        let set = with_seed(&analysed(colours).1, seed);
+        let t = set.tile_width() as i64;
+        let (x0, y0) = (x0 - x0.rem_euclid(t), y0 - y0.rem_euclid(t));
+        for dy in -2..t + 2 {
+            for dx in [-2, -1, 0, 1, t / 2, t - 2, t - 1, t, t + 1] {
+                let (x, y) = (x0 + dx, y0 + dy);
+                let want = [set.lookup(x, y), set.lookup(x + 1, y), set.lookup(x, y + 1), set.lookup(x + 1, y + 1)];
+                prop_assert_eq!(set.lookup_quad(x, y), want);
+            }
+        }
+    }
 }
 
 #[test]
