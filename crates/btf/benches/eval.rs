@@ -41,18 +41,20 @@ fn bench(c: &mut Criterion) {
             let q = &t[i % t.len()];
             black_box(b.weights(q.wi, q.wo));
         });
-        let mut scratch = None;
+        // One guard for many evaluations, as a caller evaluating a batch would hold it.
+        let g = btf::pin();
         let (rw, rc) = per_call(n, |i| {
             let q = &t[i % t.len()];
             black_box(
-                b.prepare_reusing(&mut scratch, q.wi, q.wo)
+                b.prepare(&g, q.wi, q.wo)
                     .unwrap()
                     .map(|s| s.bilinear(q.x, q.y)),
             );
         });
+        drop(g);
         let fmt = |c: Option<f64>| c.map(|c| format!("{c:.0}")).unwrap_or_else(|| "n/a".into());
         println!(
-            "  {name:<7} eval {wall:>6.0} ns wall, {:>6} ns thread-CPU; prepare_reusing+bilinear {rw:>6.0} ns wall, {:>6} ns CPU; weights only {ww:>5.0} ns wall, {:>5} ns CPU",
+            "  {name:<7} eval {wall:>6.0} ns wall, {:>6} ns thread-CPU; prepare+bilinear under one pin {rw:>6.0} ns wall, {:>6} ns CPU; weights only {ww:>5.0} ns wall, {:>5} ns CPU",
             fmt(cpu),
             fmt(rc),
             fmt(wc)
@@ -76,13 +78,13 @@ fn bench(c: &mut Criterion) {
             black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap())
         })
     });
-    let mut scratch = None;
-    g.bench_function("eval_sweep_reusing", |bn| {
+    g.bench_function("eval_sweep_one_pin", |bn| {
+        let guard = btf::pin();
         bn.iter(|| {
             let q = &sweep[k % sweep.len()];
             k += 1;
             let v = b
-                .prepare_reusing(&mut scratch, q.wi, q.wo)
+                .prepare(&guard, q.wi, q.wo)
                 .unwrap()
                 .map(|s| s.bilinear(q.x, q.y));
             black_box(v)
@@ -107,13 +109,15 @@ fn bench(c: &mut Criterion) {
         bn.iter(|| {
             let q = &trace[i & 4095];
             i += 1;
-            black_box(b.prepare(q.wi, q.wo).unwrap())
+            let guard = btf::pin();
+            black_box(b.prepare(&guard, q.wi, q.wo).unwrap().is_some())
         })
     });
+    let guard = btf::pin();
     let sets: Vec<_> = trace
         .iter()
         .take(64)
-        .map(|q| b.prepare(q.wi, q.wo).unwrap().unwrap())
+        .map(|q| b.prepare(&guard, q.wi, q.wo).unwrap().unwrap())
         .collect();
     g.bench_function("bilinear_only", |bn| {
         bn.iter(|| {

@@ -1,6 +1,6 @@
 //! (c) One versus two threads: throughput of warm-cache evaluation on a rayon pool of 1 and of 2 threads
-//! (target ≥ 1.7×), for the coherent sweep trace and for random directions, with `eval` and with
-//! `prepare_reusing` (per-thread reuse of the previous query's slices). Besides wall-clock throughput it
+//! (target ≥ 1.7×), for the coherent sweep trace and for random directions, with `eval` (one epoch
+//! pin per call) and with one pin per chunk of 512 calls. Besides wall-clock throughput it
 //! prints thread-CPU ns per evaluation: if that stays flat from 1 to 2 threads, the cache does not contend
 //! and any shortfall in the wall-clock ratio is the machine (other processes holding the cores).
 
@@ -18,10 +18,10 @@ fn replay(b: &Btf, trace: &[Query], reuse: bool) -> u64 {
     trace.par_chunks(512).for_each(|ch| {
         let c0 = thread_cpu_ns().unwrap_or(0);
         if reuse {
-            let mut scratch = None;
+            let guard = btf::pin();
             for q in ch {
                 let v = b
-                    .prepare_reusing(&mut scratch, q.wi, q.wo)
+                    .prepare(&guard, q.wi, q.wo)
                     .unwrap()
                     .map(|s| s.bilinear(q.x, q.y));
                 std::hint::black_box(v);
@@ -88,7 +88,7 @@ fn bench(c: &mut Criterion) {
             }
             println!(
                 "{name:<7} {:<16} 1 thread {:>10.0} evals/s ({:>4.0} ns CPU), 2 threads {:>10.0} evals/s ({:>4.0} ns CPU), ratio {:.2}×",
-                if reuse { "prepare_reusing" } else { "eval" },
+                if reuse { "pin per chunk" } else { "eval" },
                 rate[0],
                 cpu[0],
                 rate[1],

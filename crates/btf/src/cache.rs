@@ -1,32 +1,54 @@
 //! The memory-bounded slice cache (paper §3.2, DESIGN.md §6).
 //!
-//! Slices are kept as `Arc<Slice>` in N shards, each an `lru::LruCache` (unbounded, with eviction driven
-//! by a byte counter) behind its own `Mutex`, so hits on different shards never contend and no global
-//! lock exists on the hit path. One global atomic counts resident bytes, *including* decodes in flight:
-//! a miss first reserves the slice's bytes (evicting least-recently-used slices until the reservation
-//! fits), then decodes outside any lock. Resident bytes therefore never exceed the budget; the high-water
-//! mark is tracked to prove it. Eviction is exact LRU within a shard; across shards the victim shard
-//! rotates (with one shard the whole cache is exact LRU).
+//! A hit must cost a few nanoseconds and write no memory another thread reads: a path tracer asks for
+//! nine slices per evaluation, and threads rendering one scene keep asking for the same slices. So the
+//! cache is a table with one slot per (light, view): a hit is one atomic pointer load plus a recency
+//! stamp that is written only when it changed. No lock, no reference count, no list to relink; the
+//! earlier design (sharded `lru::LruCache` behind mutexes, `Arc` clones) spent most of an evaluation on
+//! the lock, the LRU relink and the contended reference counts, and did not scale to two threads.
+//!
+//! Readers are protected by epoch-based reclamation (`crossbeam-epoch`, already in rayon's tree): a
+//! caller pins the epoch ([`pin`]) and borrows slices for as long as the guard lives; an evicted slice
+//! is freed only once every thread pinned at its eviction has unpinned.
+//!
+//! Budget: one atomic counts the bytes of slices the cache owns, *including* decodes in flight. A miss
+//! first reserves its slice's bytes (evicting until the reservation fits), then decodes outside any
+//! lock, so owned bytes never exceed the budget; the high-water mark is tracked to prove it. A slice
+//! evicted while an evaluation still reads it lives on until that evaluation's guard is dropped (at most
+//! the slices of the evaluations in progress).
+//!
+//! Eviction is least recently used at the resolution of one miss: a global clock ticks on every miss,
+//! a hit stamps its slot with the clock, and the victim is the resident slice with the oldest stamp. So
+//! a slice used since the last miss is never evicted before one that was not; among slices used in the
+//! same interval between two misses, which goes first is unspecified. Between misses nothing is evicted,
+//! so that is the order an LRU list would give wherever it matters less than the lock it costs.
 //!
 //! Single flight: the first thread to miss a slice registers an in-flight entry; other threads that miss
 //! the same slice wait on its condition variable and share the result, so each miss decodes once.
-//!
-//! "Resident" counts slices owned by the cache. A slice evicted while a caller still holds its `Arc` lives
-//! on until the caller drops it: at most the slices of the evaluations in progress (9 per thread).
 
 use crate::BtfError;
 use crate::dataset::SliceSource;
 use crate::slice::Slice;
-use lru::LruCache;
+use crossbeam_epoch as epoch;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicPtr, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+
+pub use crossbeam_epoch::Guard;
+
+/// Pins the current thread's epoch: slices borrowed from a cache stay valid while the guard lives.
+/// Pinning costs a few nanoseconds; hold a guard per evaluation, not for a whole render (a long-held
+/// guard delays freeing evicted slices).
+#[inline]
+pub fn pin() -> Guard {
+    epoch::pin()
+}
 
 /// Counters of a [`SliceCache`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CacheStats {
-    /// Calls to `get`.
+    /// Slice requests.
     pub lookups: u64,
     /// Lookups answered from the cache.
     pub hits: u64,
@@ -84,41 +106,63 @@ struct Flight {
     cv: Condvar,
 }
 
-struct Shard {
-    lru: LruCache<u32, Arc<Slice>>,
-    inflight: HashMap<u32, Arc<Flight>>,
-    lookups: u64,
-    hits: u64,
-    waits: u64,
+/// One (light, view) pair: the resident slice (from `Arc::into_raw`, the cache's reference) or null,
+/// and the miss clock at its last use.
+struct Slot {
+    slice: AtomicPtr<Slice>,
+    stamp: AtomicU64,
 }
 
-/// A shard on its own cache lines, so that two threads locking neighbouring shards do not false-share.
+/// Hit counters, striped by thread so that counting writes only the counting thread's cache line.
+#[derive(Default)]
 #[repr(align(128))]
-struct Padded(Mutex<Shard>);
+struct Stripe {
+    lookups: AtomicU64,
+    hits: AtomicU64,
+}
 
-/// The default number of shards (well above the thread count of the target machines).
-pub const DEFAULT_SHARDS: usize = 64;
+const STRIPES: usize = 16;
 
-/// A thread-safe, byte-bounded LRU cache of decoded slices.
+/// How a lookup was answered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Outcome {
+    Hit,
+    Miss,
+    Wait,
+}
+
+/// A thread-safe, byte-bounded cache of decoded slices with lock-free hits.
 pub struct SliceCache {
     source: Arc<dyn SliceSource>,
-    shards: Box<[Padded]>,
+    slots: Box<[Slot]>,
     views: u32,
     lights: u32,
     slice_bytes: usize,
     budget: usize,
     resident: AtomicUsize,
     peak: AtomicUsize,
-    cursor: AtomicUsize,
+    clock: AtomicU64,
+    inflight: Mutex<HashMap<u32, Arc<Flight>>>,
+    evicting: Mutex<()>,
+    stripes: Box<[Stripe]>,
     misses: AtomicU64,
+    waits: AtomicU64,
     evictions: AtomicU64,
     bytes_decoded: AtomicU64,
     decode_nanos: AtomicU64,
 }
 
-fn lock(m: &Mutex<Shard>) -> MutexGuard<'_, Shard> {
-    // A panic while holding a shard lock leaves the shard consistent (no invariant spans the lock).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // No invariant spans these locks, so a panic while holding one leaves the data consistent.
     m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn stripe_index() -> usize {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    thread_local! {
+        static STRIPE: usize = NEXT.fetch_add(1, Ordering::Relaxed) % STRIPES;
+    }
+    STRIPE.with(|s| *s)
 }
 
 impl SliceCache {
@@ -126,15 +170,6 @@ impl SliceCache {
     ///
     /// Errors when the budget cannot hold the 9 slices of one evaluation.
     pub fn new(source: Arc<dyn SliceSource>, budget_bytes: usize) -> Result<SliceCache, BtfError> {
-        Self::with_shards(source, budget_bytes, DEFAULT_SHARDS)
-    }
-
-    /// [`SliceCache::new`] with a chosen number of shards (1 = exact global LRU).
-    pub fn with_shards(
-        source: Arc<dyn SliceSource>,
-        budget_bytes: usize,
-        shards: usize,
-    ) -> Result<SliceCache, BtfError> {
         let slice_bytes = source.slice_bytes();
         let minimum = 9 * slice_bytes;
         if budget_bytes < minimum {
@@ -144,29 +179,28 @@ impl SliceCache {
                 slice_bytes,
             });
         }
-        let shards = shards.max(1);
-        let shards = (0..shards)
-            .map(|_| {
-                Padded(Mutex::new(Shard {
-                    lru: LruCache::unbounded(),
-                    inflight: HashMap::new(),
-                    lookups: 0,
-                    hits: 0,
-                    waits: 0,
-                }))
+        let (lights, views) = (source.lights().len() as u32, source.views().len() as u32);
+        let slots = (0..lights as usize * views as usize)
+            .map(|_| Slot {
+                slice: AtomicPtr::new(std::ptr::null_mut()),
+                stamp: AtomicU64::new(0),
             })
             .collect();
         Ok(SliceCache {
-            views: source.views().len() as u32,
-            lights: source.lights().len() as u32,
+            views,
+            lights,
             source,
-            shards,
+            slots,
             slice_bytes,
             budget: budget_bytes,
             resident: AtomicUsize::new(0),
             peak: AtomicUsize::new(0),
-            cursor: AtomicUsize::new(0),
+            clock: AtomicU64::new(0),
+            inflight: Mutex::new(HashMap::new()),
+            evicting: Mutex::new(()),
+            stripes: (0..STRIPES).map(|_| Stripe::default()).collect(),
             misses: AtomicU64::new(0),
+            waits: AtomicU64::new(0),
             evictions: AtomicU64::new(0),
             bytes_decoded: AtomicU64::new(0),
             decode_nanos: AtomicU64::new(0),
@@ -183,16 +217,51 @@ impl SliceCache {
         self.budget
     }
 
-    #[inline]
-    fn shard(&self, key: u32) -> &Mutex<Shard> {
-        // Fibonacci hashing spreads consecutive slice indices over shards.
-        let h = (key.wrapping_mul(0x9E37_79B1) as u64 * self.shards.len() as u64) >> 32;
-        &self.shards[h as usize].0
+    /// Slice (light, view) as a shared handle, from the cache or decoded (once, however many threads
+    /// ask at the same time). Costs a reference-count increment; hot paths use [`SliceCache::get_in`].
+    pub fn get(&self, light: u32, view: u32) -> Result<Arc<Slice>, BtfError> {
+        let guard = pin();
+        let s: *const Slice = self.get_in(light, view, &guard)?;
+        // SAFETY: every slice the cache hands out lives in an `Arc` allocation (it came from
+        // `Arc::into_raw` or `Arc::as_ptr`) that holds a reference until `guard` is dropped, so the
+        // count is positive here and one more reference may be taken.
+        unsafe {
+            Arc::increment_strong_count(s);
+            Ok(Arc::from_raw(s))
+        }
     }
 
-    /// Slice (light, view), from the cache or decoded (once, however many threads ask at the same time).
+    /// Slice (light, view), borrowed for as long as `guard` is pinned: no lock and no reference count on
+    /// a hit.
     #[inline]
-    pub fn get(&self, light: u32, view: u32) -> Result<Arc<Slice>, BtfError> {
+    pub fn get_in<'a>(
+        &'a self,
+        light: u32,
+        view: u32,
+        guard: &'a Guard,
+    ) -> Result<&'a Slice, BtfError> {
+        let (s, outcome) = self.fetch(light, view, guard)?;
+        self.count(1, (outcome == Outcome::Hit) as u64);
+        Ok(s)
+    }
+
+    /// Adds `lookups` requests of which `hits` were hits to the statistics (misses and waits are counted
+    /// where they happen).
+    #[inline]
+    pub(crate) fn count(&self, lookups: u64, hits: u64) {
+        let s = &self.stripes[stripe_index()];
+        s.lookups.fetch_add(lookups, Ordering::Relaxed);
+        s.hits.fetch_add(hits, Ordering::Relaxed);
+    }
+
+    /// [`SliceCache::get_in`] without counting the lookup.
+    #[inline]
+    pub(crate) fn fetch<'a>(
+        &'a self,
+        light: u32,
+        view: u32,
+        guard: &'a Guard,
+    ) -> Result<(&'a Slice, Outcome), BtfError> {
         if light >= self.lights || view >= self.views {
             return Err(BtfError::SliceIndex {
                 light,
@@ -202,30 +271,66 @@ impl SliceCache {
             });
         }
         let key = light * self.views + view;
-        let shard = self.shard(key);
+        let slot = &self.slots[key as usize];
+        let p = slot.slice.load(Ordering::Acquire);
+        if !p.is_null() {
+            self.touch(slot);
+            // SAFETY: a non-null slot holds the cache's reference to a live slice; eviction frees it only
+            // through `guard.defer`, after every thread pinned now (this one included) has unpinned.
+            return Ok((unsafe { &*p }, Outcome::Hit));
+        }
+        self.fetch_slow(key, light, view, guard)
+    }
+
+    #[inline]
+    fn touch(&self, slot: &Slot) {
+        // Written only when stale, so hot slices' cache lines stay shared between threads.
+        let now = self.clock.load(Ordering::Relaxed);
+        if slot.stamp.load(Ordering::Relaxed) < now {
+            slot.stamp.store(now, Ordering::Relaxed);
+        }
+    }
+
+    #[cold]
+    fn fetch_slow<'a>(
+        &'a self,
+        key: u32,
+        light: u32,
+        view: u32,
+        guard: &'a Guard,
+    ) -> Result<(&'a Slice, Outcome), BtfError> {
+        let slot = &self.slots[key as usize];
         let flight = {
-            let mut g = lock(shard);
-            g.lookups += 1;
-            if let Some(s) = g.lru.get(&key) {
-                let s = s.clone();
-                g.hits += 1;
-                return Ok(s);
+            let mut inflight = lock(&self.inflight);
+            // Re-check under the lock: an inserter fills the slot before it removes its flight.
+            let p = slot.slice.load(Ordering::Acquire);
+            if !p.is_null() {
+                self.touch(slot);
+                // SAFETY: as in `fetch`.
+                return Ok((unsafe { &*p }, Outcome::Hit));
             }
-            if let Some(f) = g.inflight.get(&key) {
+            if let Some(f) = inflight.get(&key) {
                 let f = f.clone();
-                g.waits += 1;
-                drop(g);
-                return Self::wait(&f);
+                drop(inflight);
+                self.waits.fetch_add(1, Ordering::Relaxed);
+                let arc = Self::wait(&f)?;
+                let p = Arc::as_ptr(&arc);
+                // Our own reference, dropped when the epoch moves past this guard: the slice stays
+                // valid for `'a` even if it is evicted the moment it lands.
+                guard.defer(move || drop(arc));
+                // SAFETY: `arc` is alive until `guard` unpins.
+                return Ok((unsafe { &*p }, Outcome::Wait));
             }
             let f = Arc::new(Flight {
                 done: Mutex::new(None),
                 cv: Condvar::new(),
             });
-            g.inflight.insert(key, f.clone());
+            inflight.insert(key, f.clone());
             f
         };
         self.misses.fetch_add(1, Ordering::Relaxed);
-        self.reserve();
+        let now = self.clock.fetch_add(1, Ordering::Relaxed) + 1;
+        self.reserve(guard);
         let t = Instant::now();
         let r = self.source.decode(light, view).and_then(|s| {
             if s.bytes() == self.slice_bytes {
@@ -240,27 +345,28 @@ impl SliceCache {
         });
         self.decode_nanos
             .fetch_add(t.elapsed().as_nanos() as u64, Ordering::Relaxed);
-        {
-            let mut g = lock(shard);
-            g.inflight.remove(&key);
-            match &r {
-                Ok(s) => {
-                    self.bytes_decoded
-                        .fetch_add(self.slice_bytes as u64, Ordering::Relaxed);
-                    g.lru.put(key, s.clone());
-                }
-                Err(_) => {
-                    self.resident.fetch_sub(self.slice_bytes, Ordering::AcqRel);
-                }
+        match &r {
+            Ok(s) => {
+                self.bytes_decoded
+                    .fetch_add(self.slice_bytes as u64, Ordering::Relaxed);
+                slot.stamp.store(now, Ordering::Relaxed);
+                slot.slice
+                    .store(Arc::into_raw(s.clone()) as *mut Slice, Ordering::Release);
+            }
+            Err(_) => {
+                self.resident.fetch_sub(self.slice_bytes, Ordering::AcqRel);
             }
         }
-        *flight.done.lock().unwrap_or_else(|p| p.into_inner()) = Some(r.clone());
+        lock(&self.inflight).remove(&key);
+        *lock(&flight.done) = Some(r.clone());
         flight.cv.notify_all();
-        r
+        let p = Arc::as_ptr(&r?);
+        // SAFETY: `p` is the slot's reference, which eviction frees only after this thread unpins.
+        Ok((unsafe { &*p }, Outcome::Miss))
     }
 
     fn wait(f: &Flight) -> Result<Arc<Slice>, BtfError> {
-        let mut g = f.done.lock().unwrap_or_else(|p| p.into_inner());
+        let mut g = lock(&f.done);
         loop {
             if let Some(r) = g.as_ref() {
                 return r.clone();
@@ -270,7 +376,7 @@ impl SliceCache {
     }
 
     /// Reserves one slice's bytes, evicting until it fits.
-    fn reserve(&self) {
+    fn reserve(&self, guard: &Guard) {
         let need = self.slice_bytes;
         loop {
             let cur = self.resident.load(Ordering::Acquire);
@@ -285,56 +391,75 @@ impl SliceCache {
                 }
                 continue;
             }
-            if !self.evict_one() {
-                // Everything resident is a decode in flight: it becomes evictable when it lands.
+            if !self.evict_one(guard) {
+                // Everything owned is a decode in flight: it becomes evictable when it lands.
                 std::thread::yield_now();
             }
         }
     }
 
-    /// Evicts the least recently used slice of the next non-empty shard.
-    fn evict_one(&self) -> bool {
-        let n = self.shards.len();
-        let start = self.cursor.fetch_add(1, Ordering::Relaxed) % n;
-        for i in 0..n {
-            let mut g = lock(&self.shards[(start + i) % n].0);
-            if g.lru.pop_lru().is_some() {
-                drop(g);
-                self.resident.fetch_sub(self.slice_bytes, Ordering::AcqRel);
-                self.evictions.fetch_add(1, Ordering::Relaxed);
-                return true;
-            }
+    /// Evicts the resident slice with the oldest stamp. A scan of the slot table: a few microseconds
+    /// for Bonn's 6561 pairs, small beside the decode that follows.
+    fn evict_one(&self, guard: &Guard) -> bool {
+        let _one_evictor = lock(&self.evicting);
+        let victim = self
+            .slots
+            .iter()
+            .filter(|s| !s.slice.load(Ordering::Relaxed).is_null())
+            .min_by_key(|s| s.stamp.load(Ordering::Relaxed));
+        let Some(slot) = victim else {
+            return false;
+        };
+        let released = self.release(slot, guard);
+        if released {
+            self.evictions.fetch_add(1, Ordering::Relaxed);
         }
-        false
+        released
     }
 
-    /// Whether slice (light, view) is resident (does not promote it).
+    /// Empties `slot` (evictors hold `evicting`, so nobody else empties it meanwhile).
+    fn release(&self, slot: &Slot, guard: &Guard) -> bool {
+        let p = slot.slice.swap(std::ptr::null_mut(), Ordering::AcqRel);
+        if p.is_null() {
+            return false;
+        }
+        // SAFETY: `p` came from `Arc::into_raw` and the slot owned that reference; pinned readers may
+        // still hold `&Slice` borrowed from it, so the reference is dropped only after they unpin.
+        let arc = unsafe { Arc::from_raw(p) };
+        guard.defer(move || drop(arc));
+        self.resident.fetch_sub(self.slice_bytes, Ordering::AcqRel);
+        true
+    }
+
+    /// Whether slice (light, view) is resident (does not count as a use).
     pub fn contains(&self, light: u32, view: u32) -> bool {
-        let key = light * self.views + view;
-        lock(self.shard(key)).lru.contains(&key)
+        light < self.lights
+            && view < self.views
+            && !self.slots[(light * self.views + view) as usize]
+                .slice
+                .load(Ordering::Acquire)
+                .is_null()
     }
 
-    /// Drops every resident slice (statistics are kept).
+    /// Drops every resident slice (statistics are kept; the drops are not counted as evictions).
     pub fn clear(&self) {
-        for s in self.shards.iter() {
-            let mut g = lock(&s.0);
-            let n = g.lru.len();
-            g.lru.clear();
-            self.resident
-                .fetch_sub(n * self.slice_bytes, Ordering::AcqRel);
+        let guard = pin();
+        let _one_evictor = lock(&self.evicting);
+        for s in self.slots.iter() {
+            self.release(s, &guard);
         }
+        guard.flush();
     }
 
     /// Resets the counters (not the contents); the peak restarts from the current residency.
     pub fn reset_stats(&self) {
-        for s in self.shards.iter() {
-            let mut g = lock(&s.0);
-            g.lookups = 0;
-            g.hits = 0;
-            g.waits = 0;
+        for s in self.stripes.iter() {
+            s.lookups.store(0, Ordering::Relaxed);
+            s.hits.store(0, Ordering::Relaxed);
         }
         for a in [
             &self.misses,
+            &self.waits,
             &self.evictions,
             &self.bytes_decoded,
             &self.decode_nanos,
@@ -348,13 +473,12 @@ impl SliceCache {
     /// A snapshot of the counters.
     pub fn stats(&self) -> CacheStats {
         let mut s = CacheStats::default();
-        for sh in self.shards.iter() {
-            let g = lock(&sh.0);
-            s.lookups += g.lookups;
-            s.hits += g.hits;
-            s.waits += g.waits;
+        for st in self.stripes.iter() {
+            s.lookups += st.lookups.load(Ordering::Relaxed);
+            s.hits += st.hits.load(Ordering::Relaxed);
         }
         s.misses = self.misses.load(Ordering::Relaxed);
+        s.waits = self.waits.load(Ordering::Relaxed);
         s.evictions = self.evictions.load(Ordering::Relaxed);
         s.bytes_decoded = self.bytes_decoded.load(Ordering::Relaxed);
         s.decode_time = Duration::from_nanos(self.decode_nanos.load(Ordering::Relaxed));
@@ -362,5 +486,18 @@ impl SliceCache {
         s.peak_resident_bytes = self.peak.load(Ordering::Acquire);
         s.budget_bytes = self.budget;
         s
+    }
+}
+
+impl Drop for SliceCache {
+    fn drop(&mut self) {
+        // `&mut self`: no borrowed slice outlives the cache (they borrow it), so free at once.
+        for s in self.slots.iter() {
+            let p = s.slice.swap(std::ptr::null_mut(), Ordering::AcqRel);
+            if !p.is_null() {
+                // SAFETY: the slot's own reference from `Arc::into_raw`.
+                drop(unsafe { Arc::from_raw(p) });
+            }
+        }
     }
 }

@@ -205,7 +205,7 @@ pub struct DirectionInterpolator {
     degenerate: bool,
 }
 
-const GRID: usize = 24;
+const GRID: usize = 64;
 
 impl DirectionInterpolator {
     /// Builds the triangulation (for [`Interpolation::Delaunay`]) and the lookup grid.
@@ -317,6 +317,14 @@ impl DirectionInterpolator {
                         .map(|(i, (c, _))| (angle(cen, *c), i as u32))
                         .collect();
                     list.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    // The triangle holding the cell's centre first: most queries of the cell stop at
+                    // the first candidate.
+                    if let Some(k) = list
+                        .iter()
+                        .position(|&(_, i)| tris[i as usize].e.iter().all(|e| e.dot(cen) >= 0.0))
+                    {
+                        list[..=k].rotate_right(1);
+                    }
                     items.extend(list.iter().map(|x| x.1));
                 } else {
                     // A query q in the cell has its 3 nearest within d3(centre) + rad, so they lie within

@@ -34,10 +34,10 @@ pub mod slice;
 pub mod synth;
 mod ubo2003;
 
-pub use cache::{CacheStats, SliceCache};
+pub use cache::{CacheStats, Guard, SliceCache, pin};
 pub use convention::AzimuthConvention;
 pub use dataset::{SliceSource, Ubo2003Folder, open};
-pub use directions::{DirectionInterpolator, DirectionSet, Interpolation};
+pub use directions::{DirectionInterpolator, DirectionSet, Interpolation, Weights3, combine};
 pub use error::BtfError;
 pub use frame::{Frame, Spherical};
 pub use imageio::FileKind;

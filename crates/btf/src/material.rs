@@ -2,10 +2,10 @@
 //! two directions (DESIGN.md §5): 3 light × 3 view slices, weight w_light·w_view, bilinear in space.
 
 use crate::BtfError;
-use crate::cache::{CacheStats, SliceCache};
+use crate::cache::{CacheStats, Guard, Outcome, SliceCache, pin};
 use crate::convention::DatasetMap;
 use crate::dataset::{self, SliceSource};
-use crate::directions::{DirectionInterpolator, Interpolation, combine};
+use crate::directions::{DirectionInterpolator, Interpolation, Weights3, combine};
 use crate::slice::{Encoding, Slice};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -21,8 +21,6 @@ pub struct BtfOptions {
     pub interpolation: Interpolation,
     /// Overrides the dataset's channel encoding of integer images.
     pub encoding_override: Option<Encoding>,
-    /// Cache shards (see [`crate::cache`]); 0 = the default.
-    pub shards: usize,
 }
 
 impl Default for BtfOptions {
@@ -31,7 +29,6 @@ impl Default for BtfOptions {
             cache_budget: 512 << 20,
             interpolation: Interpolation::Delaunay,
             encoding_override: None,
-            shards: 0,
         }
     }
 }
@@ -52,11 +49,11 @@ pub struct Btf {
     table: OnceLock<Vec<Vec3>>,
 }
 
-/// Up to 9 weighted slices for one (ω_i, ω_o): evaluate texels with [`SliceSet::texel`] or
-/// [`SliceSet::bilinear`].
-#[derive(Clone)]
-pub struct SliceSet {
-    slices: [Option<Arc<Slice>>; 9],
+/// Up to 9 weighted slices for one (ω_i, ω_o), borrowed from the cache while a [`Guard`] is pinned:
+/// evaluate texels with [`SliceSet::texel`] or [`SliceSet::bilinear`].
+#[derive(Clone, Copy)]
+pub struct SliceSet<'a> {
+    slices: [Option<&'a Slice>; 9],
     weights: [f32; 9],
     pairs: [(u32, u32); 9],
     n: usize,
@@ -64,7 +61,7 @@ pub struct SliceSet {
     height: u32,
 }
 
-impl SliceSet {
+impl SliceSet<'_> {
     /// The (light, view, weight) triples in use.
     pub fn pairs(&self) -> impl Iterator<Item = (u32, u32, f32)> + '_ {
         (0..self.n).map(|i| (self.pairs[i].0, self.pairs[i].1, self.weights[i]))
@@ -84,6 +81,30 @@ impl SliceSet {
                 acc[0] += w * t[0];
                 acc[1] += w * t[1];
                 acc[2] += w * t[2];
+            }
+        }
+        Vec3::from(acc)
+    }
+
+    /// Σ_j w[j] · texel(x_j, y_j) for four integer source texels (coordinates wrap): any filter
+    /// whose four taps the caller chose, e.g. bilinear taps that went through a tile map. One storage
+    /// dispatch per slice for all four taps.
+    #[inline]
+    pub fn taps(&self, texels: &[(u32, u32); 4], w: &[f32; 4]) -> Vec3 {
+        let (wd, ht) = (self.width, self.height);
+        let idx = texels.map(|(x, y)| {
+            let x = if x < wd { x } else { x % wd };
+            let y = if y < ht { y } else { y % ht };
+            (y as usize * wd as usize + x as usize) * 3
+        });
+        let mut acc = [0.0f32; 3];
+        for k in 0..self.n {
+            if let Some(s) = self.slices[k] {
+                let t = s.taps4(&idx, w);
+                let wk = self.weights[k];
+                acc[0] += wk * t[0];
+                acc[1] += wk * t[1];
+                acc[2] += wk * t[2];
             }
         }
         Vec3::from(acc)
@@ -138,12 +159,7 @@ impl Btf {
 
     /// A BTF over any slice source.
     pub fn from_source(source: Arc<dyn SliceSource>, opts: BtfOptions) -> Result<Btf, BtfError> {
-        let shards = if opts.shards == 0 {
-            crate::cache::DEFAULT_SHARDS
-        } else {
-            opts.shards
-        };
-        let cache = SliceCache::with_shards(source.clone(), opts.cache_budget, shards)?;
+        let cache = SliceCache::new(source.clone(), opts.cache_budget)?;
         Ok(Btf {
             light: DirectionInterpolator::new(source.lights(), opts.interpolation),
             view: DirectionInterpolator::new(source.views(), opts.interpolation),
@@ -186,83 +202,80 @@ impl Btf {
     /// surface); `None` below the horizon. No slice is loaded.
     #[inline]
     pub fn weights(&self, wi_local: Vec3, wo_local: Vec3) -> Option<(Pairs9, usize)> {
-        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
-            return None;
-        }
-        let li = self.map.apply(wi_local).normalize_or_zero();
-        let vo = self.map.apply(wo_local).normalize_or_zero();
-        let wl = self.light.weights(li);
-        let wv = self.view.weights(vo);
+        let wl = self.light_weights(wi_local)?;
+        let wv = self.view_weights(wo_local)?;
         Some(combine(&wl, &wv))
     }
 
-    /// Loads the weighted slices for (ω_i, ω_o) in the texture frame; `None` below the horizon.
+    /// Interpolation weights of the measured light directions for local ω_i; `None` below the horizon.
     #[inline]
-    pub fn prepare(&self, wi_local: Vec3, wo_local: Vec3) -> Result<Option<SliceSet>, BtfError> {
-        let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
-            return Ok(None);
-        };
-        let mut set = SliceSet {
-            slices: Default::default(),
-            weights: [0.0; 9],
-            pairs: [(0, 0); 9],
-            n,
-            width: self.width,
-            height: self.height,
-        };
-        for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
-            set.slices[k] = Some(self.cache.get(l, v)?);
-            set.weights[k] = w;
-            set.pairs[k] = (l, v);
-        }
-        Ok(Some(set))
+    pub fn light_weights(&self, wi_local: Vec3) -> Option<Weights3> {
+        (wi_local.z > 0.0).then(|| {
+            self.light
+                .weights(self.map.apply(wi_local).normalize_or_zero())
+        })
     }
 
-    /// [`Btf::prepare`], reusing the slices of the caller's previous set where the (light, view) pairs
-    /// repeat: those are moved over without touching the cache (no lock, no reference counting), the
-    /// others are fetched. Coherent queries (neighbouring pixels) mostly share all nine pairs. Reused
-    /// slices are not promoted in the LRU and are not counted as lookups. `scratch` ends up holding the
-    /// new set (or `None` below the horizon, which keeps nothing alive).
+    /// Interpolation weights of the measured view directions for local ω_o; `None` below the horizon.
+    /// A caller evaluating many ω_i for one ω_o computes these once and combines them with
+    /// [`Btf::light_weights`] through [`crate::directions::combine`].
     #[inline]
-    pub fn prepare_reusing<'s>(
-        &self,
-        scratch: &'s mut Option<SliceSet>,
+    pub fn view_weights(&self, wo_local: Vec3) -> Option<Weights3> {
+        (wo_local.z > 0.0).then(|| {
+            self.view
+                .weights(self.map.apply(wo_local).normalize_or_zero())
+        })
+    }
+
+    /// Loads the weighted slices for (ω_i, ω_o) in the texture frame, borrowed while `guard` is pinned;
+    /// `None` below the horizon.
+    #[inline]
+    pub fn prepare<'a>(
+        &'a self,
+        guard: &'a Guard,
         wi_local: Vec3,
         wo_local: Vec3,
-    ) -> Result<Option<&'s SliceSet>, BtfError> {
+    ) -> Result<Option<SliceSet<'a>>, BtfError> {
         let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
-            *scratch = None;
             return Ok(None);
         };
-        let mut prev = scratch.take();
+        self.slices(guard, &pairs[..n]).map(Some)
+    }
+
+    /// The slices of given (light, view, weight) triples (at most 9), borrowed while `guard` is pinned.
+    #[inline]
+    pub fn slices<'a>(
+        &'a self,
+        guard: &'a Guard,
+        pairs: &[(u32, u32, f32)],
+    ) -> Result<SliceSet<'a>, BtfError> {
+        let n = pairs.len().min(9);
         let mut set = SliceSet {
-            slices: Default::default(),
+            slices: [None; 9],
             weights: [0.0; 9],
             pairs: [(0, 0); 9],
             n,
             width: self.width,
             height: self.height,
         };
+        let mut hits = 0;
         for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
-            let reused = prev.as_mut().and_then(|p| {
-                let j = (0..p.n).find(|&j| p.pairs[j] == (l, v) && p.slices[j].is_some())?;
-                p.slices[j].take()
-            });
-            set.slices[k] = Some(match reused {
-                Some(s) => s,
-                None => self.cache.get(l, v)?,
-            });
+            let (s, outcome) = self.cache.fetch(l, v, guard)?;
+            hits += (outcome == Outcome::Hit) as u64;
+            set.slices[k] = Some(s);
             set.weights[k] = w;
             set.pairs[k] = (l, v);
         }
-        Ok(Some(scratch.insert(set)))
+        self.cache.count(n as u64, hits);
+        Ok(set)
     }
 
-    /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`Btf::prepare`] + bilinear. Zero below
+    /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`pin`], [`Btf::prepare`], bilinear. Zero below
     /// the horizon. The value includes cos θ_i (DESIGN.md §3).
     #[inline]
     pub fn eval(&self, x: f32, y: f32, wi_local: Vec3, wo_local: Vec3) -> Result<Vec3, BtfError> {
-        Ok(match self.prepare(wi_local, wo_local)? {
+        let guard = pin();
+        Ok(match self.prepare(&guard, wi_local, wo_local)? {
             Some(s) => s.bilinear(x, y),
             None => Vec3::ZERO,
         })

@@ -111,7 +111,7 @@ fn budget_below_nine_slices_is_an_error_naming_the_minimum() {
 fn eviction_is_least_recently_used() {
     let m = Arc::new(Mem::new(0));
     let sb = m.slice_bytes();
-    let c = SliceCache::with_shards(m.clone(), 9 * sb, 1).unwrap();
+    let c = SliceCache::new(m.clone(), 9 * sb).unwrap();
     for k in 0..9 {
         c.get(k, 0).unwrap();
     }
@@ -130,16 +130,29 @@ fn eviction_is_least_recently_used() {
 fn resident_bytes_never_exceed_budget_and_values_match_direct_decodes() {
     let m = Arc::new(Mem::new(0));
     let sb = m.slice_bytes();
-    for shards in [1, 4, 64] {
+    for threads in [1, 4, 8] {
         let budget = 12 * sb + sb / 2;
-        let c = SliceCache::with_shards(m.clone(), budget, shards).unwrap();
+        let c = SliceCache::new(m.clone(), budget).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let (nl, nv) = (m.lights.len() as u32, m.views.len() as u32);
-        (0..20_000u32).into_par_iter().for_each(|i| {
-            let h = i.wrapping_mul(2654435761);
-            let (l, v) = ((h >> 8) % nl, (h >> 20) % nv);
-            let s = c.get(l, v).unwrap();
-            assert_eq!(raw(&s), &m.expected(l, v)[..]);
-            assert!(c.stats().resident_bytes <= budget);
+        pool.install(|| {
+            (0..20_000u32).into_par_iter().for_each(|i| {
+                let h = i.wrapping_mul(2654435761);
+                let (l, v) = ((h >> 8) % nl, (h >> 20) % nv);
+                // Half the lookups borrow under a guard (the hot path), half take a handle.
+                if i % 2 == 0 {
+                    let g = btf::pin();
+                    let s = c.get_in(l, v, &g).unwrap();
+                    assert_eq!(raw(s), &m.expected(l, v)[..]);
+                } else {
+                    let s = c.get(l, v).unwrap();
+                    assert_eq!(raw(&s), &m.expected(l, v)[..]);
+                }
+                assert!(c.stats().resident_bytes <= budget);
+            })
         });
         let st = c.stats();
         assert!(

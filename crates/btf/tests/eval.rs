@@ -34,11 +34,15 @@ fn local(theta: f32, phi: f32) -> Vec3 {
 #[test]
 fn measured_directions_reproduce_their_slice_exactly() {
     let (_, b) = shared();
+    let g = btf::pin();
     let src = b.source();
     for (l, &(tl, pl)) in src.lights().angles_deg().iter().enumerate().step_by(3) {
         for (v, &(tv, pv)) in src.views().angles_deg().iter().enumerate().step_by(4) {
             let s = src.decode(l as u32, v as u32).unwrap();
-            let set = b.prepare(local(tl, pl), local(tv, pv)).unwrap().unwrap();
+            let set = b
+                .prepare(&g, local(tl, pl), local(tv, pv))
+                .unwrap()
+                .unwrap();
             assert_eq!(set.pairs().count(), 1);
             for (x, y) in [(0u32, 0u32), (5, 9), (15, 15)] {
                 let want = Vec3::from(s.texel(x, y));
@@ -58,16 +62,17 @@ fn measured_directions_reproduce_their_slice_exactly() {
 #[test]
 fn bonn_orientation_light_toward_left_edge_is_phi_zero() {
     let (_, b) = shared();
+    let g = btf::pin();
     // ω_i toward decreasing columns (s_u < 0) at θ = 60°: the measured light (60°, 0°).
     let wi = Vec3::new(-(60f32.to_radians().sin()), 0.0, 60f32.to_radians().cos());
-    let set = b.prepare(wi, Vec3::Z).unwrap().unwrap();
+    let set = b.prepare(&g, wi, Vec3::Z).unwrap().unwrap();
     let l = b.source().lights().index_of(60.0, 0.0).unwrap() as u32;
     let v = b.source().views().index_of(0.0, 0.0).unwrap() as u32;
     assert_eq!(set.pairs().collect::<Vec<_>>(), vec![(l, v, 1.0)]);
     // And toward increasing rows (the image's bottom) is φ = 90°: on the 30° ring, between 60° and 120°.
     let wi = Vec3::new(0.0, 30f32.to_radians().sin(), 30f32.to_radians().cos());
     let ls: Vec<(f32, f32)> = b
-        .prepare(wi, Vec3::Z)
+        .prepare(&g, wi, Vec3::Z)
         .unwrap()
         .unwrap()
         .pairs()
@@ -82,8 +87,9 @@ fn bonn_orientation_light_toward_left_edge_is_phi_zero() {
 #[test]
 fn texels_wrap_and_bilinear_interpolates_between_centres() {
     let (_, b) = shared();
+    let g = btf::pin();
     let set = b
-        .prepare(local(20.0, 40.0), local(50.0, 200.0))
+        .prepare(&g, local(20.0, 40.0), local(50.0, 200.0))
         .unwrap()
         .unwrap();
     assert_eq!(set.texel(-1, 3), set.texel(15, 3));
@@ -98,8 +104,9 @@ fn texels_wrap_and_bilinear_interpolates_between_centres() {
 #[test]
 fn below_the_horizon_contributes_nothing() {
     let (_, b) = shared();
+    let g = btf::pin();
     assert!(
-        b.prepare(Vec3::new(0.3, 0.1, -0.2).normalize(), Vec3::Z)
+        b.prepare(&g, Vec3::new(0.3, 0.1, -0.2).normalize(), Vec3::Z)
             .unwrap()
             .is_none()
     );
@@ -115,7 +122,8 @@ proptest! {
     #[test]
     fn eval_is_a_convex_combination_of_slices(th_i in 0.0f32..89.0, ph_i in 0.0f32..360.0, th_o in 0.0f32..89.0, ph_o in 0.0f32..360.0, x in -20.0f32..40.0, y in -20.0f32..40.0) {
         let (_, b) = shared();
-        let set = b.prepare(local(th_i, ph_i), local(th_o, ph_o)).unwrap().unwrap();
+        let g = btf::pin();
+        let set = b.prepare(&g, local(th_i, ph_i), local(th_o, ph_o)).unwrap().unwrap();
         let w: f32 = set.pairs().map(|p| p.2).sum();
         prop_assert!((w - 1.0).abs() < 1e-5);
         let v = set.bilinear(x, y);
@@ -216,36 +224,48 @@ fn nearest3_mode_and_small_budget() {
     );
 }
 
+/// Borrowed slices stay valid and unchanged while other threads evict them: the budget holds one
+/// evaluation's 9 slices, so nearly every lookup by one thread evicts what another is reading.
 #[test]
-fn prepare_reusing_matches_prepare_and_skips_the_cache() {
+fn borrowed_slices_survive_eviction_by_other_threads() {
+    use rayon::prelude::*;
     let (d, _) = shared();
-    let b = Btf::open(&d.0, opts()).unwrap();
-    let mut scratch = None;
-    let mut reused_lookups = 0;
-    for k in 0..200 {
-        // Slowly moving directions, as neighbouring pixels give.
-        let (wi, wo) = (
-            local(10.0 + k as f32 * 0.2, 30.0 + k as f32 * 0.3),
-            local(40.0, 100.0 - k as f32 * 0.1),
-        );
-        let before = b.stats().lookups;
-        let a = b
-            .prepare_reusing(&mut scratch, wi, wo)
-            .unwrap()
-            .unwrap()
-            .bilinear(5.3, 7.9);
-        reused_lookups += (b.stats().lookups - before == 0) as u32;
-        let want = b.prepare(wi, wo).unwrap().unwrap().bilinear(5.3, 7.9);
-        assert_eq!(a, want);
-    }
-    assert!(
-        reused_lookups > 100,
-        "only {reused_lookups} of 200 queries reused every slice"
-    );
-    assert!(
-        b.prepare_reusing(&mut scratch, Vec3::new(0.0, 0.0, -1.0), Vec3::Z)
-            .unwrap()
-            .is_none()
-    );
-    assert!(scratch.is_none());
+    let slice = b_slice_bytes(&d.0);
+    let b = Btf::open(
+        &d.0,
+        BtfOptions {
+            cache_budget: 9 * slice,
+            ..opts()
+        },
+    )
+    .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        (0..300u32).into_par_iter().for_each(|k| {
+            let h = k.wrapping_mul(2654435761);
+            let wi = local((h % 80) as f32, ((h >> 8) % 360) as f32);
+            let wo = local(((h >> 16) % 80) as f32, ((h >> 20) % 360) as f32);
+            let g = btf::pin();
+            let set = b.prepare(&g, wi, wo).unwrap().unwrap();
+            let first = set.texel(3, 11);
+            // Give the other threads time to evict this set's slices.
+            std::thread::sleep(std::time::Duration::from_micros(200));
+            assert_eq!(set.texel(3, 11), first);
+            let want: Vec3 = set
+                .pairs()
+                .map(|(l, v, w)| w * Vec3::from(b.source().decode(l, v).unwrap().texel(3, 11)))
+                .sum();
+            assert!((first - want).length() < 1e-5, "{first} vs {want}");
+        })
+    });
+    let st = b.stats();
+    assert!(st.evictions > 100, "{st}");
+    assert!(st.peak_resident_bytes <= 9 * slice, "{st}");
+}
+
+fn b_slice_bytes(dir: &std::path::Path) -> usize {
+    btf::open(dir).unwrap().slice_bytes()
 }

@@ -109,6 +109,18 @@ pub enum InterpArg {
     Nearest3,
 }
 
+/// `--btf-filter`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FilterArg {
+    /// Exact when a dataset's share of --btf-cache holds all its slices, else stochastic.
+    Auto,
+    /// Every evaluation sums its 9 weighted slices (the paper's interpolation).
+    Exact,
+    /// Every evaluation reads one of its slices, drawn by weight: the same image in expectation,
+    /// fewer slice reads, a little more noise per sample.
+    Stochastic,
+}
+
 /// `btf-trace SCENE [options]`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -163,6 +175,9 @@ pub struct RenderArgs {
     /// Interpolation between measured directions.
     #[arg(long = "btf-interp", value_enum, default_value = "delaunay")]
     pub btf_interp: InterpArg,
+    /// How each evaluation combines the slices of its nearest measured directions.
+    #[arg(long = "btf-filter", value_enum, default_value = "auto")]
+    pub btf_filter: FilterArg,
     /// Folder for cached tile sets [default: next to each dataset, else the user cache folder].
     #[arg(long = "btf-tile-cache", value_name = "DIR")]
     pub btf_tile_cache: Option<std::path::PathBuf>,

@@ -1,6 +1,6 @@
 //! The render command: load, render with a progress bar, write, summarise.
 
-use crate::args::{AovArg, InterpArg, RenderArgs};
+use crate::args::{AovArg, FilterArg, InterpArg, RenderArgs};
 use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
 use anyhow::{Context, Result, bail};
 use btf::Interpolation;
@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tracer::aov::{Aov, render_aov};
 use tracer::btf_assign::{BtfSettings, assign_btfs};
-use tracer::btf_material::BtfMode;
+use tracer::btf_material::{BtfFilter, BtfMode};
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
 use tracer::image_io::{OutputFormat, read_exr_rgb, write_image};
@@ -185,6 +185,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
             cache_dir: args.btf_tile_cache.clone(),
         },
         size: args.btf_size,
+        filter: match args.btf_filter {
+            FilterArg::Auto => None,
+            FilterArg::Exact => Some(BtfFilter::Exact),
+            FilterArg::Stochastic => Some(BtfFilter::Stochastic),
+        },
         mode: if args.preview {
             BtfMode::Preview
         } else if args.smooth {
@@ -208,7 +213,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ),
         };
         eprintln!(
-            "btf: {} ← {} ({}×{} sample, {} lights × {} views, texture {}×{}, {tiles}, {:?})",
+            "btf: {} ← {} ({}×{} sample, {} lights × {} views, texture {}×{}, {tiles}, {})",
             a.slots.join(", "),
             m.dir.display(),
             m.btf.width(),
@@ -217,7 +222,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             m.btf.source().views().len(),
             m.size.0,
             m.size.1,
-            m.mode,
+            match m.mode {
+                BtfMode::Full => format!("Full, {:?} filter", m.filter),
+                other => format!("{other:?}"),
+            },
         );
     }
 

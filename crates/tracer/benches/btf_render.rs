@@ -1,17 +1,22 @@
 //! BTF rendering cost, as ratios measured in one run (the machine is noisy; absolute times are not
 //! comparable between runs). On the bundled demo scene (`assets/demo`, two BTF datasets):
 //!
-//! 1. full BTF versus `--smooth` at equal samples, cache holding both datasets (target ≤ 1.3×);
-//! 2. the slice-cache hit rate and time at budgets of 5, 10, 25, 50 and 100 % of the datasets —
-//!    the lookups are those of a real path-traced render (camera, light and bounce directions);
-//! 3. the smallest legal budget (9 slices per dataset), the paper's "buffer" at its worst.
+//! 1. full BTF (exact and stochastic slice filter) versus `--smooth` at equal samples, cache holding
+//!    both datasets (target ≤ 1.3×): cold (the render decodes every slice it touches, as a one-off
+//!    render does) and warm (a second render on the same materials: the steady-state cost per
+//!    sample). Modes alternate within each repetition and the fastest of five is kept;
+//! 2. the noise each filter leaves at equal samples: RMSE against a many-sample exact reference, and
+//!    the efficiency 1 / (RMSE² · time) relative to exact;
+//! 3. the slice-cache hit rate and time at budgets of 5, 10, 25, 50 and 100 % of the datasets: the
+//!    lookups are those of a real path-traced render (camera, light and bounce directions);
+//! 4. the smallest legal budget (9 slices per dataset), the paper's "buffer" at its worst.
 //!
 //! `cargo bench -p tracer --bench btf_render` (add `-- --quick` for a smaller image).
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use tracer::btf_assign::{BtfSettings, assign_btfs};
-use tracer::btf_material::BtfMode;
+use tracer::btf_assign::{AssignedBtf, BtfSettings, assign_btfs};
+use tracer::btf_material::{BtfFilter, BtfMode};
 use tracer::btf_tiles::TileOptions;
 use tracer::{RenderSettings, Scene};
 
@@ -19,7 +24,7 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Run {
     time: Duration,
     hit_rate: f64,
@@ -28,15 +33,28 @@ struct Run {
     budget: usize,
 }
 
-fn run(base: &Scene, settings: &BtfSettings, rs: &RenderSettings) -> Run {
+/// A scene with its BTFs assigned (datasets opened, tile sets loaded), ready to render.
+struct Prepared {
+    scene: Scene,
+    assigned: Vec<AssignedBtf>,
+}
+
+fn prepare(base: &Scene, settings: &BtfSettings) -> Prepared {
     let mut scene = base.clone();
     let assigned = assign_btfs(&mut scene, &[], settings).expect("assign BTFs");
+    Prepared { scene, assigned }
+}
+
+fn render(p: &Prepared, rs: &RenderSettings) -> (Run, Vec<glam::Vec3>) {
+    for a in &p.assigned {
+        a.material.btf.cache().reset_stats();
+    }
     let t = Instant::now();
-    tracer::render(&scene, rs, &|_, _| {}).expect("render");
+    let out = tracer::render(&p.scene, rs, &|_, _| {}).expect("render");
     let time = t.elapsed();
     let (mut lookups, mut hits, mut evictions, mut peak, mut budget) =
         (0u64, 0u64, 0u64, 0usize, 0usize);
-    for a in &assigned {
+    for a in &p.assigned {
         let s = a.material.btf.stats();
         lookups += s.lookups;
         hits += s.hits + s.waits;
@@ -48,7 +66,7 @@ fn run(base: &Scene, settings: &BtfSettings, rs: &RenderSettings) -> Run {
             "budget broken: {s}"
         );
     }
-    Run {
+    let run = Run {
         time,
         hit_rate: if lookups == 0 {
             1.0
@@ -58,7 +76,17 @@ fn run(base: &Scene, settings: &BtfSettings, rs: &RenderSettings) -> Run {
         evictions,
         peak,
         budget,
-    }
+    };
+    (run, out.film.pixels)
+}
+
+fn rmse(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).length_squared() as f64 / 3.0)
+        .sum();
+    (s / a.len() as f64).sqrt()
 }
 
 fn main() {
@@ -86,21 +114,19 @@ fn main() {
                 .decoded_bytes
         })
         .sum();
-    let with = |mode: BtfMode, budget: u64| BtfSettings {
+    let with = |mode: BtfMode, filter: BtfFilter, budget: u64| BtfSettings {
         cache_budget: budget,
         tiles: tiles.clone(),
         mode,
+        filter: Some(filter),
         ..BtfSettings::default()
     };
+    let big = full_bytes * 2;
     // Warm the tile cache and the OS file cache once.
-    run(&scene, &with(BtfMode::Full, full_bytes * 2), &rs);
-    let reps = if quick { 1 } else { 3 };
-    let median = |f: &dyn Fn() -> Run| {
-        let mut v: Vec<Run> = (0..reps).map(|_| f()).collect();
-        v.sort_by_key(|r| r.time);
-        v.swap_remove(v.len() / 2)
-    };
-
+    render(
+        &prepare(&scene, &with(BtfMode::Full, BtfFilter::Exact, big)),
+        &rs,
+    );
     println!(
         "demo scene {}x{} at {} spp, max depth 4, {} threads",
         rs.width,
@@ -108,35 +134,113 @@ fn main() {
         rs.spp,
         rayon::current_num_threads()
     );
-    let smooth = median(&|| run(&scene, &with(BtfMode::Smooth, full_bytes * 2), &rs));
-    let full = median(&|| run(&scene, &with(BtfMode::Full, full_bytes * 2), &rs));
+
+    // 1. Cold and warm times, modes interleaved.
+    let modes = [
+        ("smooth", BtfMode::Smooth, BtfFilter::Exact),
+        ("BTF exact", BtfMode::Full, BtfFilter::Exact),
+        ("BTF stochastic", BtfMode::Full, BtfFilter::Stochastic),
+    ];
+    let reps = if quick { 1 } else { 5 };
+    let mut cold = [Duration::MAX; 3];
+    let mut warm = [Duration::MAX; 3];
+    let mut images: Vec<Vec<glam::Vec3>> = vec![Vec::new(); 3];
+    for _ in 0..reps {
+        for (k, &(_, mode, filter)) in modes.iter().enumerate() {
+            let p = prepare(&scene, &with(mode, filter, big));
+            let (c, _) = render(&p, &rs);
+            let (wr, img) = render(&p, &rs);
+            cold[k] = cold[k].min(c.time);
+            warm[k] = warm[k].min(wr.time);
+            images[k] = img;
+        }
+    }
     println!(
-        "1. BTF vs smooth, cache holds the datasets: {:.2} s vs {:.2} s = {:.2}x (target <= 1.3x)",
-        full.time.as_secs_f64(),
-        smooth.time.as_secs_f64(),
-        full.time.as_secs_f64() / smooth.time.as_secs_f64()
+        "1. time at equal samples, cache holds the datasets (fastest of {reps}; target <= 1.3x smooth):"
     );
-    println!(
-        "2. budget (% of the {:.1} MiB of both datasets): hit rate, evictions, time, time vs 100 %",
-        full_bytes as f64 / 1048576.0
-    );
-    for pct in [100u64, 50, 25, 10, 5] {
-        let r = if pct == 100 {
-            full
-        } else {
-            median(&|| run(&scene, &with(BtfMode::Full, full_bytes * pct / 100), &rs))
-        };
+    for (k, (name, _, _)) in modes.iter().enumerate() {
         println!(
-            "   {pct:>3} %: {:>7.3} % hits, {:>8} evictions, {:.2} s, {:.2}x, peak {:.1} of {:.1} MiB",
-            100.0 * r.hit_rate,
-            r.evictions,
-            r.time.as_secs_f64(),
-            r.time.as_secs_f64() / full.time.as_secs_f64(),
-            r.peak as f64 / 1048576.0,
-            r.budget as f64 / 1048576.0
+            "   {name:<15} cold {:.3} s = {:.2}x smooth, warm {:.3} s = {:.2}x smooth",
+            cold[k].as_secs_f64(),
+            cold[k].as_secs_f64() / cold[0].as_secs_f64(),
+            warm[k].as_secs_f64(),
+            warm[k].as_secs_f64() / warm[0].as_secs_f64()
         );
     }
-    // At the minimum nearly every evaluation decodes slices: measure it on a small image and
+
+    // 2. Noise at equal samples against a converged exact reference.
+    let ref_rs = RenderSettings {
+        spp: if quick { 8 } else { 128 },
+        seed: 99,
+        ..rs.clone()
+    };
+    let (_, reference) = render(
+        &prepare(&scene, &with(BtfMode::Full, BtfFilter::Exact, big)),
+        &ref_rs,
+    );
+    let e_exact = rmse(&images[1], &reference);
+    let e_stoch = rmse(&images[2], &reference);
+    let eff = |e: f64, t: Duration| 1.0 / (e * e * t.as_secs_f64());
+    println!(
+        "2. RMSE vs a {}-spp exact reference at {} spp: exact {:.5}, stochastic {:.5} ({:+.1} %); efficiency 1/(RMSE²·warm time) of stochastic = {:.2}x exact",
+        ref_rs.spp,
+        rs.spp,
+        e_exact,
+        e_stoch,
+        100.0 * (e_stoch / e_exact - 1.0),
+        eff(e_stoch, warm[2]) / eff(e_exact, warm[1])
+    );
+
+    // 3. Budgets (one cold render each: misses are what these rows measure), on a quarter of the
+    // pixels and half the samples: at small budgets every miss decodes an image.
+    let small = RenderSettings {
+        width: rs.width / 2,
+        height: rs.height / 2,
+        spp: (rs.spp / 2).max(1),
+        ..rs.clone()
+    };
+    println!(
+        "3. budget (% of the {:.1} MiB of both datasets), {}x{} at {} spp, cold render: hit rate, evictions, time, time vs 100 % exact",
+        full_bytes as f64 / 1048576.0,
+        small.width,
+        small.height,
+        small.spp
+    );
+    let at = |pct: u64, filter: BtfFilter| {
+        let budget = if pct == 100 {
+            full_bytes + 1024
+        } else {
+            full_bytes * pct / 100
+        };
+        render(
+            &prepare(&scene, &with(BtfMode::Full, filter, budget)),
+            &small,
+        )
+        .0
+    };
+    let full = at(100, BtfFilter::Exact);
+    for pct in [100u64, 50, 25, 10, 5] {
+        for (name, filter) in [
+            ("exact", BtfFilter::Exact),
+            ("stochastic", BtfFilter::Stochastic),
+        ] {
+            let r = if pct == 100 && filter == BtfFilter::Exact {
+                full
+            } else {
+                at(pct, filter)
+            };
+            println!(
+                "   {pct:>3} % {name:<10}: {:>7.3} % hits, {:>8} evictions, {:>7.2} s, {:>6.2}x, peak {:.1} of {:.1} MiB",
+                100.0 * r.hit_rate,
+                r.evictions,
+                r.time.as_secs_f64(),
+                r.time.as_secs_f64() / full.time.as_secs_f64(),
+                r.peak as f64 / 1048576.0,
+                r.budget as f64 / 1048576.0
+            );
+        }
+    }
+    // 4. At the minimum nearly every evaluation decodes slices: measure it on a small image and
     // compare with the full cache on the same image.
     let tiny = RenderSettings {
         width: 48,
@@ -145,16 +249,29 @@ fn main() {
         ..rs.clone()
     };
     let slice = 64 * 64 * 3;
-    let tiny_full = run(&scene, &with(BtfMode::Full, full_bytes * 2), &tiny);
-    let minimum = run(&scene, &with(BtfMode::Full, 2 * 9 * slice), &tiny);
-    println!(
-        "3. minimum budget (9 slices per dataset), {}x{} at 1 spp: {:.3} % hits, {} evictions, {:.2} s vs {:.2} s with the full cache = {:.1}x",
-        tiny.width,
-        tiny.height,
-        100.0 * minimum.hit_rate,
-        minimum.evictions,
-        minimum.time.as_secs_f64(),
-        tiny_full.time.as_secs_f64(),
-        minimum.time.as_secs_f64() / tiny_full.time.as_secs_f64()
-    );
+    let tiny_full = render(
+        &prepare(&scene, &with(BtfMode::Full, BtfFilter::Exact, big)),
+        &tiny,
+    )
+    .0;
+    for (name, filter) in [
+        ("exact", BtfFilter::Exact),
+        ("stochastic", BtfFilter::Stochastic),
+    ] {
+        let minimum = render(
+            &prepare(&scene, &with(BtfMode::Full, filter, 2 * 9 * slice)),
+            &tiny,
+        )
+        .0;
+        println!(
+            "4. minimum budget (9 slices per dataset), {name}, {}x{} at 1 spp: {:.3} % hits, {} evictions, {:.2} s vs {:.2} s with the full cache (exact) = {:.1}x",
+            tiny.width,
+            tiny.height,
+            100.0 * minimum.hit_rate,
+            minimum.evictions,
+            minimum.time.as_secs_f64(),
+            tiny_full.time.as_secs_f64(),
+            minimum.time.as_secs_f64() / tiny_full.time.as_secs_f64()
+        );
+    }
 }

@@ -202,16 +202,16 @@ impl Bxdf for Lambert {
 
 /// The reflectance models a surface can have.
 #[derive(Clone, Debug)]
-pub enum BsdfModel {
+pub enum BsdfModel<'a> {
     /// glTF metallic-roughness.
     Gltf(GltfBrdf),
     /// Pure Lambertian.
     Lambert(Lambert),
     /// A measured BTF evaluated in the texture frame carried by [`Bsdf::frame`].
-    Btf(BtfBsdf),
+    Btf(BtfBsdf<'a>),
 }
 
-impl Bxdf for BsdfModel {
+impl Bxdf for BsdfModel<'_> {
     fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match self {
             BsdfModel::Gltf(b) => b.eval(wo, wi),
@@ -239,16 +239,16 @@ impl Bxdf for BsdfModel {
 /// shading frame and the geometric normal (oriented toward the viewer) that rules out light
 /// leaking through the surface when shading normals bend.
 #[derive(Clone, Debug)]
-pub struct Bsdf {
+pub struct Bsdf<'a> {
     /// The shading frame (the texture frame of DESIGN.md §2 with the shading normal as n).
     pub frame: Frame,
     /// Geometric normal on the side of `wo`.
     pub ng: Vec3,
     /// The model.
-    pub model: BsdfModel,
+    pub model: BsdfModel<'a>,
 }
 
-impl Bsdf {
+impl Bsdf<'_> {
     /// f·cos θ_i for world-space directions; zero unless both lie on the viewer's side of the
     /// geometric normal (this BSDF reflects only).
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {

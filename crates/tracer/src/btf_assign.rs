@@ -3,7 +3,7 @@
 //! (relative to the scene file; the fallback). Each dataset is opened once, with its slice cache
 //! and tile set, however many materials share it.
 
-use crate::btf_material::{BtfMaterial, BtfMode};
+use crate::btf_material::{BtfFilter, BtfMaterial, BtfMode};
 use crate::btf_tiles::{TileOptions, TileOrigin, tile_set};
 use crate::error::{Result, TracerError};
 use crate::material::Material;
@@ -62,6 +62,10 @@ pub struct BtfSettings {
     pub size: Option<(u32, u32)>,
     /// Full BTF, preview or smooth texture.
     pub mode: BtfMode,
+    /// How each evaluation combines its slices; `None` = exact when the dataset's share of the
+    /// budget holds all its slices, stochastic when it does not (one slice read per evaluation
+    /// instead of nine keeps the misses, which decode images, nine times rarer).
+    pub filter: Option<BtfFilter>,
 }
 
 impl Default for BtfSettings {
@@ -72,6 +76,7 @@ impl Default for BtfSettings {
             tiles: TileOptions::default(),
             size: None,
             mode: BtfMode::Full,
+            filter: None,
         }
     }
 }
@@ -204,6 +209,12 @@ pub fn assign_btfs(
             _ => TracerError::Btf(e),
         })?;
         let (tiles, origin) = tile_set(&btf, &settings.tiles)?;
+        let dataset_bytes = btf.source().slice_bytes() as u64 * btf.source().slice_count() as u64;
+        let filter = settings.filter.unwrap_or(if per_dataset >= dataset_bytes {
+            BtfFilter::Exact
+        } else {
+            BtfFilter::Stochastic
+        });
         let size = settings.size.unwrap_or(if tiles.is_identity() {
             (btf.width(), btf.height())
         } else {
@@ -213,14 +224,17 @@ pub fn assign_btfs(
             .filter(|&i| chosen[i].as_ref().is_some_and(|d| same_dir(d, dir)))
             .collect();
         let slot_names: Vec<String> = slots.iter().map(|&i| names[i].clone()).collect();
-        let material = Arc::new(BtfMaterial::new(
-            slot_names.join(", "),
-            dir.clone(),
-            Arc::new(btf),
-            Arc::new(tiles),
-            size,
-            settings.mode,
-        )?);
+        let material = Arc::new(
+            BtfMaterial::new(
+                slot_names.join(", "),
+                dir.clone(),
+                Arc::new(btf),
+                Arc::new(tiles),
+                size,
+                settings.mode,
+            )?
+            .with_filter(filter),
+        );
         for &i in &slots {
             scene.materials[i].material = Material::Btf(material.clone());
         }

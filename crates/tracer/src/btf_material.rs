@@ -12,7 +12,7 @@
 
 use crate::bsdf::{BsdfSample, Bxdf, luminance};
 use crate::distribution::Distribution2D;
-use btf::{Btf, Slice};
+use btf::{Btf, Slice, Weights3};
 use glam::{Vec2, Vec3};
 use roller::TileSet;
 use std::f32::consts::{FRAC_1_PI, PI, TAU};
@@ -30,6 +30,19 @@ pub enum BtfMode {
     /// The smooth texture (slice nearest to frontal light and view) as a Lambertian albedo map,
     /// laid out by the same tile set, for BTF-versus-smooth comparisons (paper §4).
     Smooth,
+}
+
+/// How an evaluation combines the (up to 9) weighted slices of its light and view directions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BtfFilter {
+    /// The weighted sum of every slice (the paper's interpolation, deterministic).
+    #[default]
+    Exact,
+    /// One slice per evaluation, drawn with probability equal to its weight: the same value in
+    /// expectation (so the same image, converged), a ninth of the slice reads per evaluation, and
+    /// some noise that more samples per pixel remove. Stochastic texture filtering (Pharr et al.
+    /// 2024) applied to the direction interpolation.
+    Stochastic,
 }
 
 /// Cos θ bins of the sampling tables (equal solid angle: uniform in cos θ).
@@ -85,32 +98,10 @@ impl BtfSampler {
         BtfSampler { tables }
     }
 
-    /// The views and weights that interpolate `wo_local`.
-    fn view_weights(btf: &Btf, wo_local: Vec3) -> ([(u32, f32); 3], usize) {
-        let mut out = [(0u32, 0.0f32); 3];
-        let mut n = 0;
-        if let Some((pairs, count)) = btf.weights(Vec3::Z, wo_local) {
-            for &(_, v, w) in &pairs[..count] {
-                match out[..n].iter_mut().find(|(vv, _)| *vv == v) {
-                    Some(slot) => slot.1 += w,
-                    None if n < 3 => {
-                        out[n] = (v, w);
-                        n += 1;
-                    }
-                    None => {}
-                }
-            }
-        }
-        (out, n)
-    }
-
-    /// Draws ω_i (local) for ω_o; returns it with its solid-angle density.
-    pub fn sample(&self, btf: &Btf, wo_local: Vec3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
-        if wo_local.z <= 0.0 {
-            return None;
-        }
-        let (views, n) = Self::view_weights(btf, wo_local);
-        let wi = if uc < UNIFORM_FRACTION || n == 0 {
+    /// Draws local ω_i for the ω_o whose view interpolation weights are `views`
+    /// ([`Btf::view_weights`]); returns it with its solid-angle density.
+    pub fn sample(&self, views: &Weights3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
+        let wi = if uc < UNIFORM_FRACTION {
             let z = u.x;
             let r = (1.0 - z * z).max(0.0).sqrt();
             let phi = TAU * u.y;
@@ -118,10 +109,13 @@ impl BtfSampler {
         } else {
             // Reuse uc to pick the view: remap the part above the uniform fraction to [0, 1).
             let mut x = (uc - UNIFORM_FRACTION) / (1.0 - UNIFORM_FRACTION);
-            let mut pick = views[n - 1].0;
-            for &(v, w) in &views[..n] {
+            let mut pick = views[0].0;
+            for &(v, w) in views {
+                if w <= 0.0 {
+                    continue;
+                }
+                pick = v;
                 if x < w {
-                    pick = v;
                     break;
                 }
                 x -= w;
@@ -132,38 +126,26 @@ impl BtfSampler {
             let phi = p.x * TAU;
             Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
         };
-        let pdf = self.pdf_with(&views[..n], wi);
+        let pdf = self.pdf(views, wi);
         (pdf > 0.0).then_some((wi, pdf))
     }
 
-    /// The density [`Self::sample`] draws local `wi` with, for `wo_local`.
-    pub fn pdf(&self, btf: &Btf, wo_local: Vec3, wi_local: Vec3) -> f32 {
-        if wo_local.z <= 0.0 || wi_local.z <= 0.0 {
-            return 0.0;
-        }
-        let (views, n) = Self::view_weights(btf, wo_local);
-        self.pdf_with(&views[..n], wi_local)
-    }
-
-    fn pdf_with(&self, views: &[(u32, f32)], wi: Vec3) -> f32 {
+    /// The density [`Self::sample`] draws local `wi` with, for view weights `views`.
+    pub fn pdf(&self, views: &Weights3, wi: Vec3) -> f32 {
         if wi.z <= 0.0 {
             return 0.0;
-        }
-        let uniform = 1.0 / TAU;
-        if views.is_empty() {
-            return uniform;
         }
         let phi = wi.y.atan2(wi.x).rem_euclid(TAU);
         let p = Vec2::new((phi / TAU).min(0.999_999), wi.z.min(0.999_999));
         let table: f32 = views
             .iter()
+            .filter(|&&(_, w)| w > 0.0)
             .map(|&(v, w)| w * self.tables[v as usize].density(p))
             .sum::<f32>()
             / TAU;
-        UNIFORM_FRACTION * uniform + (1.0 - UNIFORM_FRACTION) * table
+        UNIFORM_FRACTION / TAU + (1.0 - UNIFORM_FRACTION) * table
     }
 }
-
 /// A BTF dataset placed on a glTF material.
 pub struct BtfMaterial {
     /// glTF material name, for messages.
@@ -178,6 +160,8 @@ pub struct BtfMaterial {
     pub size: (u32, u32),
     /// What is rendered.
     pub mode: BtfMode,
+    /// How slices are combined per evaluation (`Full` mode).
+    pub filter: BtfFilter,
     smooth: Option<Arc<Slice>>,
     mean: Vec3,
     sampler: Option<BtfSampler>,
@@ -217,6 +201,7 @@ impl BtfMaterial {
             tiles,
             size: (size.0.max(1), size.1.max(1)),
             mode,
+            filter: BtfFilter::Exact,
             smooth,
             mean,
             sampler,
@@ -224,6 +209,12 @@ impl BtfMaterial {
             eval_calls: AtomicU64::new(0),
             eval_nanos_sampled: AtomicU64::new(0),
         })
+    }
+
+    /// The material with another slice filter.
+    pub fn with_filter(mut self, filter: BtfFilter) -> BtfMaterial {
+        self.filter = filter;
+        self
     }
 
     /// The four source texels around `uv` and their bilinear weights: texel i of the enlarged
@@ -237,13 +228,21 @@ impl BtfMaterial {
         let y = uv.y as f64 * h as f64 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (tx, ty) = ((x - x0) as f32, (y - y0) as f32);
-        let (xi, yi) = (x0 as i64, y0 as i64);
-        let at = |dx: i64, dy: i64| {
-            self.tiles
-                .lookup((xi + dx).rem_euclid(w), (yi + dy).rem_euclid(h))
+        let (xi, yi) = ((x0 as i64).rem_euclid(w), (y0 as i64).rem_euclid(h));
+        let taps = if xi + 1 < w && yi + 1 < h {
+            self.tiles.lookup_quad(xi, yi)
+        } else {
+            // The quad wraps around the texture's edge.
+            let (x1, y1) = ((xi + 1) % w, (yi + 1) % h);
+            [
+                self.tiles.lookup(xi, yi),
+                self.tiles.lookup(x1, yi),
+                self.tiles.lookup(xi, y1),
+                self.tiles.lookup(x1, y1),
+            ]
         };
         (
-            [at(0, 0), at(1, 0), at(0, 1), at(1, 1)],
+            taps,
             [
                 (1.0 - tx) * (1.0 - ty),
                 tx * (1.0 - ty),
@@ -253,86 +252,73 @@ impl BtfMaterial {
         )
     }
 
+    /// The material at one hit: texture coordinate `uv` and local ω_o, with the view interpolation
+    /// weights worked out once for every ω_i the integrator will ask about.
+    #[inline]
+    pub fn at(&self, uv: Vec2, wo: Vec3) -> BtfBsdf<'_> {
+        BtfBsdf {
+            material: self,
+            uv,
+            wo,
+            seed: 0,
+            views: match self.mode {
+                BtfMode::Full => self.btf.view_weights(wo),
+                _ => None,
+            },
+        }
+    }
+
     /// B(uv, ω_i, ω_o) — reflected radiance per unit incident radiance and solid angle, cos θ_i
     /// included — for local directions in the texture frame.
     pub fn eval(&self, uv: Vec2, wi: Vec3, wo: Vec3) -> Vec3 {
-        if wi.z <= 0.0 || wo.z <= 0.0 {
-            return Vec3::ZERO;
-        }
-        match self.mode {
-            BtfMode::Preview => self.mean * wi.z,
-            BtfMode::Smooth => {
-                let Some(s) = &self.smooth else {
-                    return Vec3::ZERO;
-                };
-                let (taps, wts) = self.taps(uv);
-                let mut acc = Vec3::ZERO;
-                for (&(sx, sy), &wt) in taps.iter().zip(&wts) {
-                    acc += wt * Vec3::from(s.texel(sx, sy));
-                }
-                acc * wi.z
-            }
-            BtfMode::Full => {
-                let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
-                let start = calls
-                    .is_multiple_of(TIMING_STRIDE)
-                    .then(std::time::Instant::now);
-                let value = match self.btf.prepare(wi, wo) {
-                    Ok(Some(set)) => {
-                        let (taps, wts) = self.taps(uv);
-                        let mut acc = Vec3::ZERO;
-                        for (&(sx, sy), &wt) in taps.iter().zip(&wts) {
-                            acc += wt * set.texel(sx as i64, sy as i64);
-                        }
-                        acc
-                    }
-                    Ok(None) => Vec3::ZERO,
-                    Err(e) => {
-                        self.record_error(e.to_string());
-                        Vec3::ZERO
-                    }
-                };
-                if let Some(start) = start {
-                    self.eval_nanos_sampled
-                        .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
-                }
-                value
-            }
-        }
+        self.at(uv, wo).eval(wo, wi)
     }
 
-    /// Draws ω_i for ω_o (local): the tabulated sampler for the full BTF, cosine sampling for the
-    /// Lambertian stand-ins.
-    pub fn sample(&self, uv: Vec2, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
-            return None;
-        }
-        let (wi, pdf) = match &self.sampler {
-            Some(s) => s.sample(&self.btf, wo, u, uc)?,
-            None => {
-                let wi = crate::sampling::cosine_hemisphere(u);
-                (wi, wi.z * FRAC_1_PI)
+    fn eval_full(&self, uv: Vec2, wi: Vec3, views: &Weights3, seed: u32) -> Vec3 {
+        let Some(lights) = self.btf.light_weights(wi) else {
+            return Vec3::ZERO;
+        };
+        let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
+        let start = calls
+            .is_multiple_of(TIMING_STRIDE)
+            .then(std::time::Instant::now);
+        let (pairs, n) = btf::combine(&lights, views);
+        let picked;
+        let pairs = match self.filter {
+            BtfFilter::Exact => &pairs[..n],
+            BtfFilter::Stochastic => {
+                picked = [pick_pair(&pairs[..n], filter_random(seed, wi))];
+                &picked[..]
             }
         };
-        if pdf <= 0.0 || wi.z <= 0.0 {
-            return None;
+        let guard = btf::pin();
+        let value = match self.btf.slices(&guard, pairs) {
+            Ok(set) => {
+                let (taps, wts) = self.taps(uv);
+                set.taps(&taps, &wts)
+            }
+            Err(e) => {
+                self.record_error(e.to_string());
+                Vec3::ZERO
+            }
+        };
+        if let Some(start) = start {
+            self.eval_nanos_sampled
+                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
         }
-        Some(BsdfSample {
-            wi,
-            f: self.eval(uv, wi, wo),
-            pdf,
-        })
+        value
     }
 
-    /// The density [`Self::sample`] draws local `wi` with.
-    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return 0.0;
+    fn eval_smooth(&self, uv: Vec2, wi: Vec3) -> Vec3 {
+        let Some(s) = &self.smooth else {
+            return Vec3::ZERO;
+        };
+        let (taps, wts) = self.taps(uv);
+        let mut acc = Vec3::ZERO;
+        for (&(sx, sy), &wt) in taps.iter().zip(&wts) {
+            acc += wt * Vec3::from(s.texel(sx, sy));
         }
-        match &self.sampler {
-            Some(s) => s.pdf(&self.btf, wo, wi),
-            None => wi.z / PI,
-        }
+        acc * wi.z
     }
 
     /// The reflectance shown by `--aov albedo`: the mean colour as a hemispherical albedo.
@@ -383,30 +369,124 @@ impl std::fmt::Debug for BtfMaterial {
     }
 }
 
-/// A BTF material at one hit point: what [`crate::bsdf::BsdfModel`] holds for BTF surfaces.
-#[derive(Clone, Debug)]
-pub struct BtfBsdf {
-    /// The material.
-    pub material: Arc<BtfMaterial>,
-    /// TEXCOORD_0 at the hit.
-    pub uv: Vec2,
+/// A uniform number in [0, 1) from the vertex's random bits and ω_i: each light and each sampled
+/// direction at a vertex draws independently, and the same inputs always give the same number.
+#[inline]
+fn filter_random(seed: u32, wi: Vec3) -> f32 {
+    let mut h = seed
+        ^ wi.x.to_bits().wrapping_mul(0x9E37_79B1)
+        ^ wi.y.to_bits().wrapping_mul(0x85EB_CA77)
+        ^ wi.z.to_bits().wrapping_mul(0xC2B2_AE3D);
+    // murmur3's finaliser.
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85EB_CA6B);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xC2B2_AE35);
+    h ^= h >> 16;
+    (h >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-impl Bxdf for BtfBsdf {
+/// The pair whose weight interval holds `u`, given weight 1 (weights sum to 1).
+#[inline]
+fn pick_pair(pairs: &[(u32, u32, f32)], mut u: f32) -> (u32, u32, f32) {
+    let mut last = pairs.first().copied().unwrap_or((0, 0, 0.0));
+    for &p in pairs {
+        last = p;
+        if u < p.2 {
+            break;
+        }
+        u -= p.2;
+    }
+    (last.0, last.1, 1.0)
+}
+
+/// A BTF material at one hit point: what [`crate::bsdf::BsdfModel`] holds for BTF surfaces. Made by
+/// [`BtfMaterial::at`]; borrows the material, so building one per hit touches no shared counter.
+#[derive(Clone, Debug)]
+pub struct BtfBsdf<'a> {
+    material: &'a BtfMaterial,
+    uv: Vec2,
+    /// The local ω_o `views` belongs to.
+    wo: Vec3,
+    /// Random bits of this path vertex, for [`BtfFilter::Stochastic`].
+    seed: u32,
+    /// View interpolation weights of `wo` (`Full` mode, above the horizon).
+    views: Option<Weights3>,
+}
+
+impl BtfBsdf<'_> {
+    /// Gives the vertex its own random bits (the integrator draws them from the path's sampler),
+    /// so that stochastic slice selection differs between samples of one pixel.
+    pub fn set_seed(&mut self, seed: u32) {
+        self.seed = seed;
+    }
+
+    /// View weights for `wo`: the ones made at the hit when `wo` is its ω_o (always, from the
+    /// integrator), else worked out afresh.
+    #[inline]
+    fn views(&self, wo: Vec3) -> Option<Weights3> {
+        if wo == self.wo {
+            self.views
+        } else {
+            self.material.btf.view_weights(wo)
+        }
+    }
+}
+
+impl Bxdf for BtfBsdf<'_> {
     fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
-        self.material.eval(self.uv, wi, wo)
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let m = self.material;
+        match m.mode {
+            BtfMode::Preview => m.mean * wi.z,
+            BtfMode::Smooth => m.eval_smooth(self.uv, wi),
+            BtfMode::Full => match self.views(wo) {
+                Some(views) => m.eval_full(self.uv, wi, &views, self.seed),
+                None => Vec3::ZERO,
+            },
+        }
     }
+
+    /// Draws ω_i: the tabulated sampler for the full BTF, cosine sampling for the Lambertian
+    /// stand-ins.
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
-        self.material.sample(self.uv, wo, u, uc)
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let (wi, pdf) = match (&self.material.sampler, self.views(wo)) {
+            (Some(s), Some(views)) => s.sample(&views, u, uc)?,
+            _ => {
+                let wi = crate::sampling::cosine_hemisphere(u);
+                (wi, wi.z * FRAC_1_PI)
+            }
+        };
+        if pdf <= 0.0 || wi.z <= 0.0 {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            f: self.eval(wo, wi),
+            pdf,
+        })
     }
+
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        self.material.pdf(wo, wi)
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        match (&self.material.sampler, self.views(wo)) {
+            (Some(s), Some(views)) => s.pdf(&views, wi),
+            _ => wi.z / PI,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bsdf::Bxdf;
     use crate::sampler::Sampler;
 
     fn dataset() -> (tempfile::TempDir, Arc<Btf>) {
@@ -435,6 +515,7 @@ mod tests {
         for k in 0..6 {
             let t = 0.1 + 1.3 * k as f32 / 6.0;
             let wo = Vec3::new(t.sin() * 0.6, t.sin() * 0.8, t.cos()).normalize();
+            let views = b.view_weights(wo).unwrap();
             // ∫ pdf dω by uniform hemisphere sampling.
             let n = 40_000;
             let mut integral = 0.0f64;
@@ -443,7 +524,7 @@ mod tests {
                 let z = u.x;
                 let r = (1.0 - z * z).max(0.0).sqrt();
                 let wi = Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z);
-                integral += (s.pdf(&b, wo, wi) * TAU) as f64;
+                integral += (s.pdf(&views, wi) * TAU) as f64;
             }
             integral /= n as f64;
             assert!(
@@ -451,15 +532,78 @@ mod tests {
                 "∫pdf = {integral} for wo {wo}"
             );
             for _ in 0..2000 {
-                let (wi, pdf) = s.sample(&b, wo, rng.next_2d(), rng.next_f32()).unwrap();
+                let (wi, pdf) = s.sample(&views, rng.next_2d(), rng.next_f32()).unwrap();
                 assert!(wi.z > 0.0 && (wi.length() - 1.0).abs() < 1e-4);
-                let again = s.pdf(&b, wo, wi);
+                let again = s.pdf(&views, wi);
                 assert!(
                     (pdf - again).abs() <= 1e-4 * pdf.max(1.0),
                     "{pdf} vs {again}"
                 );
                 assert!(pdf >= UNIFORM_FRACTION / TAU * 0.999);
             }
+        }
+    }
+
+    /// The stochastic filter is unbiased: averaged over vertex seeds it gives the exact filter's
+    /// value, for random texture coordinates and directions (5σ of the sample mean); and a measured
+    /// pair (weight 1) gives the exact value for every seed.
+    #[test]
+    fn stochastic_filter_averages_to_the_exact_sum() {
+        let (_dir, b) = dataset();
+        let make = |filter| {
+            let tiles = Arc::new(TileSet::identity(b.width(), b.height()));
+            BtfMaterial::new(
+                "m".into(),
+                PathBuf::from("d"),
+                b.clone(),
+                tiles,
+                (b.width(), b.height()),
+                BtfMode::Full,
+            )
+            .unwrap()
+            .with_filter(filter)
+        };
+        let (exact, stochastic) = (make(BtfFilter::Exact), make(BtfFilter::Stochastic));
+        let mut rng = Sampler::new(3, 0, 0);
+        let hemi = |u: Vec2| {
+            let z = 0.05 + 0.95 * u.x;
+            let r = (1.0 - z * z).sqrt();
+            Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z)
+        };
+        for _ in 0..40 {
+            let (uv, wi, wo) = (rng.next_2d(), hemi(rng.next_2d()), hemi(rng.next_2d()));
+            let want = exact.eval(uv, wi, wo);
+            let n = 4000u32;
+            let (mut sum, mut sum2) = (Vec3::ZERO, Vec3::ZERO);
+            for seed in 0..n {
+                let mut bsdf = stochastic.at(uv, wo);
+                bsdf.set_seed(seed.wrapping_mul(0x9E37_79B9));
+                let v = bsdf.eval(wo, wi);
+                sum += v;
+                sum2 += v * v;
+            }
+            let mean = sum / n as f32;
+            let var = (sum2 / n as f32 - mean * mean).max(Vec3::ZERO);
+            let tol = 5.0 * (var / n as f32).powf(0.5) + Vec3::splat(1e-6);
+            assert!(
+                (mean - want).abs().cmple(tol).all(),
+                "stochastic mean {mean} vs exact {want} (tolerance {tol})"
+            );
+        }
+        // A measured (light, view) pair: one slice of weight 1, so no noise at all.
+        let src = b.source();
+        let conv = src.convention();
+        let wi = conv.from_dataset(src.lights().directions()[5]).normalize();
+        let wo = conv.from_dataset(src.views().directions()[2]).normalize();
+        let uv = Vec2::new(0.3, 0.6);
+        let want = exact.eval(uv, wi, wo);
+        for seed in 0..50 {
+            let mut bsdf = stochastic.at(uv, wo);
+            bsdf.set_seed(seed);
+            assert!(
+                (bsdf.eval(wo, wi) - want).abs().max_element()
+                    <= 1e-6 * want.max_element().max(1.0)
+            );
         }
     }
 }

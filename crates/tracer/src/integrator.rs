@@ -96,7 +96,10 @@ impl Integrator<'_> {
             if depth >= self.max_depth {
                 break;
             }
-            let bsdf = slot.material.bsdf(&si, &scene.images);
+            let mut bsdf = slot.material.bsdf(&si, &scene.images);
+            if let crate::bsdf::BsdfModel::Btf(b) = &mut bsdf.model {
+                b.set_seed(sampler.next_u32());
+            }
             let wo = si.wo;
             let eps = Self::eps(si.p);
 

@@ -5,7 +5,7 @@
 //! normal) into a measured BTF evaluated in that frame.
 
 use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert};
-use crate::btf_material::{BtfBsdf, BtfMaterial};
+use crate::btf_material::BtfMaterial;
 use crate::frame::Frame;
 use crate::interaction::SurfaceInteraction;
 use crate::texture::{Image, TextureRef};
@@ -144,7 +144,7 @@ impl Material {
     }
 
     /// The BSDF at the interaction: textures looked up, normal map applied to the shading frame.
-    pub fn bsdf(&self, si: &SurfaceInteraction, images: &[Image]) -> Bsdf {
+    pub fn bsdf(&self, si: &SurfaceInteraction, images: &[Image]) -> Bsdf<'_> {
         match self {
             Material::Pbr(m) => {
                 let mut base = m.base_color;
@@ -180,10 +180,7 @@ impl Material {
             Material::Btf(m) => Bsdf {
                 frame: si.frame,
                 ng: si.ng,
-                model: BsdfModel::Btf(BtfBsdf {
-                    material: m.clone(),
-                    uv: si.uv[0],
-                }),
+                model: BsdfModel::Btf(m.at(si.uv[0], si.frame.to_local(si.wo))),
             },
         }
     }
