@@ -113,12 +113,12 @@ struct Slot {
     stamp: AtomicU64,
 }
 
-/// Hit counters, striped by thread so that counting writes only the counting thread's cache line.
+/// Lookup counter, striped by thread so that counting writes only the counting thread's cache line.
+/// Hits are lookups minus misses and waits, which the slow path counts.
 #[derive(Default)]
 #[repr(align(128))]
 struct Stripe {
     lookups: AtomicU64,
-    hits: AtomicU64,
 }
 
 const STRIPES: usize = 16;
@@ -240,18 +240,17 @@ impl SliceCache {
         view: u32,
         guard: &'a Guard,
     ) -> Result<&'a Slice, BtfError> {
-        let (s, outcome) = self.fetch(light, view, guard)?;
-        self.count(1, (outcome == Outcome::Hit) as u64);
-        Ok(s)
+        let r = self.fetch(light, view, guard);
+        self.count(1);
+        Ok(r?.0)
     }
 
-    /// Adds `lookups` requests of which `hits` were hits to the statistics (misses and waits are counted
-    /// where they happen).
+    /// Adds `lookups` requests to the statistics (misses and waits are counted where they happen).
     #[inline]
-    pub(crate) fn count(&self, lookups: u64, hits: u64) {
-        let s = &self.stripes[stripe_index()];
-        s.lookups.fetch_add(lookups, Ordering::Relaxed);
-        s.hits.fetch_add(hits, Ordering::Relaxed);
+    pub(crate) fn count(&self, lookups: u64) {
+        self.stripes[stripe_index()]
+            .lookups
+            .fetch_add(lookups, Ordering::Relaxed);
     }
 
     /// [`SliceCache::get_in`] without counting the lookup.
@@ -455,7 +454,6 @@ impl SliceCache {
     pub fn reset_stats(&self) {
         for s in self.stripes.iter() {
             s.lookups.store(0, Ordering::Relaxed);
-            s.hits.store(0, Ordering::Relaxed);
         }
         for a in [
             &self.misses,
@@ -472,20 +470,27 @@ impl SliceCache {
 
     /// A snapshot of the counters.
     pub fn stats(&self) -> CacheStats {
-        let mut s = CacheStats::default();
-        for st in self.stripes.iter() {
-            s.lookups += st.lookups.load(Ordering::Relaxed);
-            s.hits += st.hits.load(Ordering::Relaxed);
+        let misses = self.misses.load(Ordering::Relaxed);
+        let waits = self.waits.load(Ordering::Relaxed);
+        let counted: u64 = self
+            .stripes
+            .iter()
+            .map(|st| st.lookups.load(Ordering::Relaxed))
+            .sum();
+        // A snapshot taken while other threads look up may read a miss before its lookup is counted.
+        let lookups = counted.max(misses + waits);
+        CacheStats {
+            lookups,
+            hits: lookups - misses - waits,
+            misses,
+            waits,
+            evictions: self.evictions.load(Ordering::Relaxed),
+            bytes_decoded: self.bytes_decoded.load(Ordering::Relaxed),
+            decode_time: Duration::from_nanos(self.decode_nanos.load(Ordering::Relaxed)),
+            resident_bytes: self.resident.load(Ordering::Acquire),
+            peak_resident_bytes: self.peak.load(Ordering::Acquire),
+            budget_bytes: self.budget,
         }
-        s.misses = self.misses.load(Ordering::Relaxed);
-        s.waits = self.waits.load(Ordering::Relaxed);
-        s.evictions = self.evictions.load(Ordering::Relaxed);
-        s.bytes_decoded = self.bytes_decoded.load(Ordering::Relaxed);
-        s.decode_time = Duration::from_nanos(self.decode_nanos.load(Ordering::Relaxed));
-        s.resident_bytes = self.resident.load(Ordering::Acquire);
-        s.peak_resident_bytes = self.peak.load(Ordering::Acquire);
-        s.budget_bytes = self.budget;
-        s
     }
 }
 

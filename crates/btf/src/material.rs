@@ -2,7 +2,7 @@
 //! two directions (DESIGN.md §5): 3 light × 3 view slices, weight w_light·w_view, bilinear in space.
 
 use crate::BtfError;
-use crate::cache::{CacheStats, Guard, Outcome, SliceCache, pin};
+use crate::cache::{CacheStats, Guard, SliceCache, pin};
 use crate::convention::DatasetMap;
 use crate::dataset::{self, SliceSource};
 use crate::directions::{DirectionInterpolator, Interpolation, Weights3, combine};
@@ -30,6 +30,17 @@ impl Default for BtfOptions {
             interpolation: Interpolation::Delaunay,
             encoding_override: None,
         }
+    }
+}
+
+/// `v` made unit length, skipping the square root for the (nearly) unit vectors callers pass: the
+/// interpolation weights are homogeneous in the query, only the lookup grid needs |v| ≈ 1.
+#[inline]
+fn unit(v: Vec3) -> Vec3 {
+    if (v.length_squared() - 1.0).abs() < 1e-3 {
+        v
+    } else {
+        v.normalize_or_zero()
     }
 }
 
@@ -119,8 +130,16 @@ impl SliceSet<'_> {
         let x0f = fx.floor();
         let y0f = fy.floor();
         let (tx, ty) = (fx - x0f, fy - y0f);
-        let x0 = (x0f as i64).rem_euclid(w) as usize;
-        let y0 = (y0f as i64).rem_euclid(h) as usize;
+        // Integer division only for coordinates outside the slice (a path tracer's are inside).
+        let wrap = |v: i64, n: i64| {
+            (if (0..n).contains(&v) {
+                v
+            } else {
+                v.rem_euclid(n)
+            }) as usize
+        };
+        let x0 = wrap(x0f as i64, w);
+        let y0 = wrap(y0f as i64, h);
         let x1 = if x0 + 1 == w as usize { 0 } else { x0 + 1 };
         let y1 = if y0 + 1 == h as usize { 0 } else { y0 + 1 };
         let row = self.width as usize;
@@ -210,10 +229,7 @@ impl Btf {
     /// Interpolation weights of the measured light directions for local ω_i; `None` below the horizon.
     #[inline]
     pub fn light_weights(&self, wi_local: Vec3) -> Option<Weights3> {
-        (wi_local.z > 0.0).then(|| {
-            self.light
-                .weights(self.map.apply(wi_local).normalize_or_zero())
-        })
+        (wi_local.z > 0.0).then(|| self.light.weights(unit(self.map.apply(wi_local))))
     }
 
     /// Interpolation weights of the measured view directions for local ω_o; `None` below the horizon.
@@ -221,10 +237,7 @@ impl Btf {
     /// [`Btf::light_weights`] through [`crate::directions::combine`].
     #[inline]
     pub fn view_weights(&self, wo_local: Vec3) -> Option<Weights3> {
-        (wo_local.z > 0.0).then(|| {
-            self.view
-                .weights(self.map.apply(wo_local).normalize_or_zero())
-        })
+        (wo_local.z > 0.0).then(|| self.view.weights(unit(self.map.apply(wo_local))))
     }
 
     /// Loads the weighted slices for (ω_i, ω_o) in the texture frame, borrowed while `guard` is pinned;
@@ -258,15 +271,12 @@ impl Btf {
             width: self.width,
             height: self.height,
         };
-        let mut hits = 0;
+        self.cache.count(n as u64);
         for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
-            let (s, outcome) = self.cache.fetch(l, v, guard)?;
-            hits += (outcome == Outcome::Hit) as u64;
-            set.slices[k] = Some(s);
+            set.slices[k] = Some(self.cache.fetch(l, v, guard)?.0);
             set.weights[k] = w;
             set.pairs[k] = (l, v);
         }
-        self.cache.count(n as u64, hits);
         Ok(set)
     }
 

@@ -266,6 +266,16 @@ impl Slice {
     pub(crate) fn taps4(&self, idx: &[usize; 4], w: &[f32; 4]) -> [f32; 3] {
         let mut t = [0.0f32; 3];
         match &self.data {
+            // Linear 8-bit (Bonn's default): the table is x/255, so weigh the bytes and scale once.
+            SliceData::U8(v) if self.encoding == Encoding::Linear => {
+                for j in 0..4 {
+                    let p = &v[idx[j]..idx[j] + 3];
+                    t[0] += w[j] * p[0] as f32;
+                    t[1] += w[j] * p[1] as f32;
+                    t[2] += w[j] * p[2] as f32;
+                }
+                t = t.map(|c| c * (1.0 / 255.0));
+            }
             SliceData::U8(v) => {
                 let lut = &*self.lut;
                 for j in 0..4 {
