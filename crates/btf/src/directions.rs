@@ -495,17 +495,29 @@ fn finish(mut w: Weights3) -> Weights3 {
         return [(w[0].0, 1.0), (w[1].0, 0.0), (w[2].0, 0.0)];
     }
     let mut s2 = 0.0;
+    let mut snapped = false;
     let inv = 1.0 / s;
     for x in &mut w {
         x.1 *= inv;
-        if x.1 < SNAP {
+        if x.1 < SNAP && x.1 > 0.0 {
             x.1 = 0.0;
+            snapped = true;
         }
         s2 += x.1;
     }
-    let inv2 = 1.0 / s2;
-    for x in &mut w {
-        x.1 *= inv2;
+    // A second division only when snapping took weight away (queries at or near a measured
+    // direction or edge); it makes a measured direction's weight exactly 1.
+    if snapped {
+        let inv2 = 1.0 / s2;
+        for x in &mut w {
+            x.1 *= inv2;
+        }
+    }
+    // x · (1/x) can miss 1 by an ulp: a lone weight is set to exactly 1.
+    if (w[0].1 > 0.0) as u8 + (w[1].1 > 0.0) as u8 + (w[2].1 > 0.0) as u8 == 1 {
+        for x in &mut w {
+            x.1 = if x.1 > 0.0 { 1.0 } else { 0.0 };
+        }
     }
     // Dominant weight first, so a measured direction reads (i, 1), (_, 0), (_, 0).
     if w[1].1 > w[0].1 {
