@@ -121,6 +121,16 @@ pub enum FilterArg {
     Stochastic,
 }
 
+/// `--btf-indirect`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum IndirectArg {
+    /// Bounced rays see the measured BTF, as camera rays do.
+    Full,
+    /// Bounced rays see each slice's spatial mean (no slice reads): the BTF filtered over a bounce's
+    /// wide footprint.
+    Mean,
+}
+
 /// `btf-trace SCENE [options]`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -178,6 +188,9 @@ pub struct RenderArgs {
     /// How each evaluation combines the slices of its nearest measured directions.
     #[arg(long = "btf-filter", value_enum, default_value = "auto")]
     pub btf_filter: FilterArg,
+    /// What BTF surfaces reached by a bounce evaluate.
+    #[arg(long = "btf-indirect", value_enum, default_value = "full")]
+    pub btf_indirect: IndirectArg,
     /// Folder for cached tile sets [default: next to each dataset, else the user cache folder].
     #[arg(long = "btf-tile-cache", value_name = "DIR")]
     pub btf_tile_cache: Option<std::path::PathBuf>,
@@ -256,6 +269,20 @@ mod tests {
         assert_eq!(c.render.btf_size, Some((512, 256)));
         assert_eq!(c.render.btf_interp, InterpArg::Nearest3);
         assert!(c.render.smooth);
+        assert_eq!(c.render.btf_filter, FilterArg::Auto);
+        assert_eq!(c.render.btf_indirect, IndirectArg::Full);
+        let c = Cli::try_parse_from([
+            "btf-trace",
+            "s.gltf",
+            "--btf-filter",
+            "stochastic",
+            "--btf-indirect",
+            "mean",
+        ])
+        .unwrap();
+        assert_eq!(c.render.btf_filter, FilterArg::Stochastic);
+        assert_eq!(c.render.btf_indirect, IndirectArg::Mean);
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--btf-filter", "fast"]).is_err());
         assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--preview", "--smooth"]).is_err());
         assert!(
             Cli::try_parse_from(["btf-trace", "info", "dir"])

@@ -1,6 +1,6 @@
 //! The render command: load, render with a progress bar, write, summarise.
 
-use crate::args::{AovArg, FilterArg, InterpArg, RenderArgs};
+use crate::args::{AovArg, FilterArg, IndirectArg, InterpArg, RenderArgs};
 use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
 use anyhow::{Context, Result, bail};
 use btf::Interpolation;
@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tracer::aov::{Aov, render_aov};
 use tracer::btf_assign::{BtfSettings, assign_btfs};
-use tracer::btf_material::{BtfFilter, BtfMode};
+use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
 use tracer::image_io::{OutputFormat, read_exr_rgb, write_image};
@@ -190,6 +190,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             FilterArg::Exact => Some(BtfFilter::Exact),
             FilterArg::Stochastic => Some(BtfFilter::Stochastic),
         },
+        indirect: match args.btf_indirect {
+            IndirectArg::Full => BtfIndirect::Full,
+            IndirectArg::Mean => BtfIndirect::Mean,
+        },
         mode: if args.preview {
             BtfMode::Preview
         } else if args.smooth {
@@ -223,7 +227,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             m.size.0,
             m.size.1,
             match m.mode {
-                BtfMode::Full => format!("Full, {:?} filter", m.filter),
+                BtfMode::Full =>
+                    format!("Full, {:?} filter, {:?} at bounces", m.filter, m.indirect),
                 other => format!("{other:?}"),
             },
         );

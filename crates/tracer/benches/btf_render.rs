@@ -5,8 +5,9 @@
 //!    both datasets (target ≤ 1.3×): cold (the render decodes every slice it touches, as a one-off
 //!    render does) and warm (a second render on the same materials: the steady-state cost per
 //!    sample). Modes alternate within each repetition and the fastest of five is kept;
-//! 2. the noise each filter leaves at equal samples: RMSE against a many-sample exact reference, and
-//!    the efficiency 1 / (RMSE² · time) relative to exact;
+//! 2. the noise each filter leaves at equal samples (and the bias of `--btf-indirect mean`): RMSE
+//!    against a many-sample exact reference, and the efficiency 1 / (RMSE² · time) relative to
+//!    exact;
 //! 3. the slice-cache hit rate and time at budgets of 5, 10, 25, 50 and 100 % of the datasets: the
 //!    lookups are those of a real path-traced render (camera, light and bounce directions);
 //! 4. the smallest legal budget (9 slices per dataset), the paper's "buffer" at its worst.
@@ -16,7 +17,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tracer::btf_assign::{AssignedBtf, BtfSettings, assign_btfs};
-use tracer::btf_material::{BtfFilter, BtfMode};
+use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
 use tracer::btf_tiles::TileOptions;
 use tracer::{RenderSettings, Scene};
 
@@ -114,12 +115,17 @@ fn main() {
                 .decoded_bytes
         })
         .sum();
-    let with = |mode: BtfMode, filter: BtfFilter, budget: u64| BtfSettings {
-        cache_budget: budget,
-        tiles: tiles.clone(),
-        mode,
-        filter: Some(filter),
-        ..BtfSettings::default()
+    let with_indirect =
+        |mode: BtfMode, filter: BtfFilter, indirect: BtfIndirect, budget: u64| BtfSettings {
+            cache_budget: budget,
+            tiles: tiles.clone(),
+            mode,
+            filter: Some(filter),
+            indirect,
+            ..BtfSettings::default()
+        };
+    let with = |mode: BtfMode, filter: BtfFilter, budget: u64| {
+        with_indirect(mode, filter, BtfIndirect::Full, budget)
     };
     let big = full_bytes * 2;
     // Warm the tile cache and the OS file cache once.
@@ -136,18 +142,22 @@ fn main() {
     );
 
     // 1. Cold and warm times, modes interleaved.
+    use BtfFilter::{Exact, Stochastic};
+    use BtfIndirect::{Full, Mean};
     let modes = [
-        ("smooth", BtfMode::Smooth, BtfFilter::Exact),
-        ("BTF exact", BtfMode::Full, BtfFilter::Exact),
-        ("BTF stochastic", BtfMode::Full, BtfFilter::Stochastic),
+        ("smooth", BtfMode::Smooth, Exact, Full),
+        ("BTF exact", BtfMode::Full, Exact, Full),
+        ("BTF stochastic", BtfMode::Full, Stochastic, Full),
+        ("exact, mean@bounce", BtfMode::Full, Exact, Mean),
+        ("stoch., mean@bounce", BtfMode::Full, Stochastic, Mean),
     ];
     let reps = if quick { 1 } else { 5 };
-    let mut cold = [Duration::MAX; 3];
-    let mut warm = [Duration::MAX; 3];
-    let mut images: Vec<Vec<glam::Vec3>> = vec![Vec::new(); 3];
+    let mut cold = [Duration::MAX; 5];
+    let mut warm = [Duration::MAX; 5];
+    let mut images: Vec<Vec<glam::Vec3>> = vec![Vec::new(); 5];
     for _ in 0..reps {
-        for (k, &(_, mode, filter)) in modes.iter().enumerate() {
-            let p = prepare(&scene, &with(mode, filter, big));
+        for (k, &(_, mode, filter, indirect)) in modes.iter().enumerate() {
+            let p = prepare(&scene, &with_indirect(mode, filter, indirect, big));
             let (c, _) = render(&p, &rs);
             let (wr, img) = render(&p, &rs);
             cold[k] = cold[k].min(c.time);
@@ -155,20 +165,8 @@ fn main() {
             images[k] = img;
         }
     }
-    println!(
-        "1. time at equal samples, cache holds the datasets (fastest of {reps}; target <= 1.3x smooth):"
-    );
-    for (k, (name, _, _)) in modes.iter().enumerate() {
-        println!(
-            "   {name:<15} cold {:.3} s = {:.2}x smooth, warm {:.3} s = {:.2}x smooth",
-            cold[k].as_secs_f64(),
-            cold[k].as_secs_f64() / cold[0].as_secs_f64(),
-            warm[k].as_secs_f64(),
-            warm[k].as_secs_f64() / warm[0].as_secs_f64()
-        );
-    }
-
-    // 2. Noise at equal samples against a converged exact reference.
+    // 2. Noise (and, for the mean at bounces, bias) at equal samples against a converged exact
+    // reference.
     let ref_rs = RenderSettings {
         spp: if quick { 8 } else { 128 },
         seed: 99,
@@ -178,18 +176,25 @@ fn main() {
         &prepare(&scene, &with(BtfMode::Full, BtfFilter::Exact, big)),
         &ref_rs,
     );
-    let e_exact = rmse(&images[1], &reference);
-    let e_stoch = rmse(&images[2], &reference);
-    let eff = |e: f64, t: Duration| 1.0 / (e * e * t.as_secs_f64());
+    let errors: Vec<f64> = images.iter().map(|img| rmse(img, &reference)).collect();
     println!(
-        "2. RMSE vs a {}-spp exact reference at {} spp: exact {:.5}, stochastic {:.5} ({:+.1} %); efficiency 1/(RMSE²·warm time) of stochastic = {:.2}x exact",
-        ref_rs.spp,
-        rs.spp,
-        e_exact,
-        e_stoch,
-        100.0 * (e_stoch / e_exact - 1.0),
-        eff(e_stoch, warm[2]) / eff(e_exact, warm[1])
+        "1-2. equal samples, cache holds the datasets (fastest of {reps}; target <= 1.3x smooth); RMSE vs a {}-spp exact reference; efficiency = 1/(RMSE² · warm time) relative to exact:",
+        ref_rs.spp
     );
+    for (k, (name, _, _, _)) in modes.iter().enumerate() {
+        let eff = 1.0
+            / (errors[k] * errors[k] * warm[k].as_secs_f64())
+            / (1.0 / (errors[1] * errors[1] * warm[1].as_secs_f64()));
+        println!(
+            "   {name:<20} cold {:.3} s = {:.2}x smooth, warm {:.3} s = {:.2}x smooth, RMSE {:.5}, efficiency {:.2}x",
+            cold[k].as_secs_f64(),
+            cold[k].as_secs_f64() / cold[0].as_secs_f64(),
+            warm[k].as_secs_f64(),
+            warm[k].as_secs_f64() / warm[0].as_secs_f64(),
+            errors[k],
+            eff
+        );
+    }
 
     // 3. Budgets (one cold render each: misses are what these rows measure), on a quarter of the
     // pixels and half the samples: at small budgets every miss decodes an image.
@@ -206,31 +211,35 @@ fn main() {
         small.height,
         small.spp
     );
-    let at = |pct: u64, filter: BtfFilter| {
+    let at = |pct: u64, filter: BtfFilter, indirect: BtfIndirect| {
         let budget = if pct == 100 {
             full_bytes + 1024
         } else {
             full_bytes * pct / 100
         };
         render(
-            &prepare(&scene, &with(BtfMode::Full, filter, budget)),
+            &prepare(
+                &scene,
+                &with_indirect(BtfMode::Full, filter, indirect, budget),
+            ),
             &small,
         )
         .0
     };
-    let full = at(100, BtfFilter::Exact);
+    let full = at(100, Exact, Full);
     for pct in [100u64, 50, 25, 10, 5] {
-        for (name, filter) in [
-            ("exact", BtfFilter::Exact),
-            ("stochastic", BtfFilter::Stochastic),
+        for (name, filter, indirect) in [
+            ("exact", Exact, Full),
+            ("stochastic", Stochastic, Full),
+            ("stoch.+mean", Stochastic, Mean),
         ] {
-            let r = if pct == 100 && filter == BtfFilter::Exact {
+            let r = if pct == 100 && filter == Exact {
                 full
             } else {
-                at(pct, filter)
+                at(pct, filter, indirect)
             };
             println!(
-                "   {pct:>3} % {name:<10}: {:>7.3} % hits, {:>8} evictions, {:>7.2} s, {:>6.2}x, peak {:.1} of {:.1} MiB",
+                "   {pct:>3} % {name:<11}: {:>7.3} % hits, {:>8} evictions, {:>7.2} s, {:>6.2}x, peak {:.1} of {:.1} MiB",
                 100.0 * r.hit_rate,
                 r.evictions,
                 r.time.as_secs_f64(),
@@ -254,12 +263,16 @@ fn main() {
         &tiny,
     )
     .0;
-    for (name, filter) in [
-        ("exact", BtfFilter::Exact),
-        ("stochastic", BtfFilter::Stochastic),
+    for (name, filter, indirect) in [
+        ("exact", Exact, Full),
+        ("stochastic", Stochastic, Full),
+        ("stochastic + mean at bounces", Stochastic, Mean),
     ] {
         let minimum = render(
-            &prepare(&scene, &with(BtfMode::Full, filter, 2 * 9 * slice)),
+            &prepare(
+                &scene,
+                &with_indirect(BtfMode::Full, filter, indirect, 2 * 9 * slice),
+            ),
             &tiny,
         )
         .0;

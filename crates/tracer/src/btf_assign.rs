@@ -3,7 +3,7 @@
 //! (relative to the scene file; the fallback). Each dataset is opened once, with its slice cache
 //! and tile set, however many materials share it.
 
-use crate::btf_material::{BtfFilter, BtfMaterial, BtfMode};
+use crate::btf_material::{BtfFilter, BtfIndirect, BtfMaterial, BtfMode};
 use crate::btf_tiles::{TileOptions, TileOrigin, tile_set};
 use crate::error::{Result, TracerError};
 use crate::material::Material;
@@ -66,6 +66,8 @@ pub struct BtfSettings {
     /// budget holds all its slices, stochastic when it does not (one slice read per evaluation
     /// instead of nine keeps the misses, which decode images, nine times rarer).
     pub filter: Option<BtfFilter>,
+    /// What vertices reached by a bounce evaluate.
+    pub indirect: BtfIndirect,
 }
 
 impl Default for BtfSettings {
@@ -77,6 +79,7 @@ impl Default for BtfSettings {
             size: None,
             mode: BtfMode::Full,
             filter: None,
+            indirect: BtfIndirect::Full,
         }
     }
 }
@@ -233,7 +236,8 @@ pub fn assign_btfs(
                 size,
                 settings.mode,
             )?
-            .with_filter(filter),
+            .with_filter(filter)
+            .with_indirect(settings.indirect),
         );
         for &i in &slots {
             scene.materials[i].material = Material::Btf(material.clone());

@@ -45,6 +45,19 @@ pub enum BtfFilter {
     Stochastic,
 }
 
+/// What a BTF vertex reached by a bounce (not by a camera ray) evaluates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BtfIndirect {
+    /// The measured BTF, as at camera hits.
+    #[default]
+    Full,
+    /// The spatial mean of each slice (from the dataset's mean reflectance table; no slice is
+    /// read): the BTF filtered over the whole sample, as a texture is filtered over a ray's
+    /// footprint, which after a bounce is wide. Directional behaviour is kept, texel detail in
+    /// indirect light is not; renders with small budgets no longer decode slices for bounces.
+    Mean,
+}
+
 /// Cos θ bins of the sampling tables (equal solid angle: uniform in cos θ).
 const COS_BINS: usize = 16;
 /// Azimuth bins of the sampling tables.
@@ -162,6 +175,9 @@ pub struct BtfMaterial {
     pub mode: BtfMode,
     /// How slices are combined per evaluation (`Full` mode).
     pub filter: BtfFilter,
+    /// What vertices reached by a bounce evaluate (`Full` mode).
+    pub indirect: BtfIndirect,
+    means: Vec<Vec3>,
     smooth: Option<Arc<Slice>>,
     mean: Vec3,
     sampler: Option<BtfSampler>,
@@ -190,9 +206,12 @@ impl BtfMaterial {
             BtfMode::Smooth => Some(btf.smooth_slice()?),
             _ => None,
         };
-        let sampler = match mode {
-            BtfMode::Full => Some(BtfSampler::new(&btf, btf.mean_reflectance_table()?)),
-            _ => None,
+        let (sampler, means) = match mode {
+            BtfMode::Full => {
+                let table = btf.mean_reflectance_table()?;
+                (Some(BtfSampler::new(&btf, table)), table.to_vec())
+            }
+            _ => (None, Vec::new()),
         };
         Ok(BtfMaterial {
             name,
@@ -202,6 +221,8 @@ impl BtfMaterial {
             size: (size.0.max(1), size.1.max(1)),
             mode,
             filter: BtfFilter::Exact,
+            indirect: BtfIndirect::Full,
+            means,
             smooth,
             mean,
             sampler,
@@ -214,6 +235,12 @@ impl BtfMaterial {
     /// The material with another slice filter.
     pub fn with_filter(mut self, filter: BtfFilter) -> BtfMaterial {
         self.filter = filter;
+        self
+    }
+
+    /// The material with another rule for vertices reached by a bounce.
+    pub fn with_indirect(mut self, indirect: BtfIndirect) -> BtfMaterial {
+        self.indirect = indirect;
         self
     }
 
@@ -261,6 +288,7 @@ impl BtfMaterial {
             uv,
             wo,
             seed: 0,
+            bounced: false,
             views: match self.mode {
                 BtfMode::Full => self.btf.view_weights(wo),
                 _ => None,
@@ -274,10 +302,19 @@ impl BtfMaterial {
         self.at(uv, wo).eval(wo, wi)
     }
 
-    fn eval_full(&self, uv: Vec2, wi: Vec3, views: &Weights3, seed: u32) -> Vec3 {
+    fn eval_full(&self, uv: Vec2, wi: Vec3, views: &Weights3, seed: u32, bounced: bool) -> Vec3 {
         let Some(lights) = self.btf.light_weights(wi) else {
             return Vec3::ZERO;
         };
+        if bounced && self.indirect == BtfIndirect::Mean {
+            self.eval_calls.fetch_add(1, Ordering::Relaxed);
+            let nv = self.btf.source().views().len();
+            let (pairs, n) = btf::combine(&lights, views);
+            return pairs[..n]
+                .iter()
+                .map(|&(l, v, w)| w * self.means[l as usize * nv + v as usize])
+                .sum();
+        }
         let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
         let start = calls
             .is_multiple_of(TIMING_STRIDE)
@@ -410,6 +447,8 @@ pub struct BtfBsdf<'a> {
     wo: Vec3,
     /// Random bits of this path vertex, for [`BtfFilter::Stochastic`].
     seed: u32,
+    /// The vertex was reached by a bounce, for [`BtfIndirect::Mean`].
+    bounced: bool,
     /// View interpolation weights of `wo` (`Full` mode, above the horizon).
     views: Option<Weights3>,
 }
@@ -419,6 +458,11 @@ impl BtfBsdf<'_> {
     /// so that stochastic slice selection differs between samples of one pixel.
     pub fn set_seed(&mut self, seed: u32) {
         self.seed = seed;
+    }
+
+    /// Marks the vertex as reached by a bounce rather than a camera ray.
+    pub fn set_bounced(&mut self, bounced: bool) {
+        self.bounced = bounced;
     }
 
     /// View weights for `wo`: the ones made at the hit when `wo` is its ω_o (always, from the
@@ -443,7 +487,7 @@ impl Bxdf for BtfBsdf<'_> {
             BtfMode::Preview => m.mean * wi.z,
             BtfMode::Smooth => m.eval_smooth(self.uv, wi),
             BtfMode::Full => match self.views(wo) {
-                Some(views) => m.eval_full(self.uv, wi, &views, self.seed),
+                Some(views) => m.eval_full(self.uv, wi, &views, self.seed, self.bounced),
                 None => Vec3::ZERO,
             },
         }
@@ -604,6 +648,61 @@ mod tests {
                 (bsdf.eval(wo, wi) - want).abs().max_element()
                     <= 1e-6 * want.max_element().max(1.0)
             );
+        }
+    }
+
+    /// `BtfIndirect::Mean` at a bounced vertex is the exact BTF averaged over the whole sample:
+    /// the mean over every texel centre of the exact value, for random directions.
+    #[test]
+    fn mean_at_bounces_is_the_spatial_average_of_the_exact_btf() {
+        let (_dir, b) = dataset();
+        let tiles = Arc::new(TileSet::identity(b.width(), b.height()));
+        let (w, h) = (b.width(), b.height());
+        let exact = BtfMaterial::new(
+            "m".into(),
+            PathBuf::from("d"),
+            b.clone(),
+            tiles.clone(),
+            (w, h),
+            BtfMode::Full,
+        )
+        .unwrap();
+        let mean = BtfMaterial::new(
+            "m".into(),
+            PathBuf::from("d"),
+            b.clone(),
+            tiles,
+            (w, h),
+            BtfMode::Full,
+        )
+        .unwrap()
+        .with_indirect(BtfIndirect::Mean);
+        let mut rng = Sampler::new(5, 0, 0);
+        for _ in 0..20 {
+            let hemi = |u: Vec2| {
+                let z = 0.05 + 0.95 * u.x;
+                let r = (1.0 - z * z).sqrt();
+                Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z)
+            };
+            let (wi, wo) = (hemi(rng.next_2d()), hemi(rng.next_2d()));
+            let mut avg = Vec3::ZERO;
+            for y in 0..h {
+                for x in 0..w {
+                    let uv = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                    avg += exact.eval(uv, wi, wo);
+                }
+            }
+            avg /= (w * h) as f32;
+            let mut bsdf = mean.at(rng.next_2d(), wo);
+            bsdf.set_bounced(true);
+            let got = bsdf.eval(wo, wi);
+            assert!(
+                (got - avg).abs().max_element() <= 1e-4 * avg.max_element().max(1e-3),
+                "mean {got} vs spatial average {avg}"
+            );
+            // A camera vertex still sees the texels.
+            let uv = Vec2::new(0.3, 0.7);
+            assert_eq!(mean.at(uv, wo).eval(wo, wi), exact.eval(uv, wi, wo));
         }
     }
 }

@@ -99,6 +99,7 @@ impl Integrator<'_> {
             let mut bsdf = slot.material.bsdf(&si, &scene.images);
             if let crate::bsdf::BsdfModel::Btf(b) = &mut bsdf.model {
                 b.set_seed(sampler.next_u32());
+                b.set_bounced(depth > 0);
             }
             let wo = si.wo;
             let eps = Self::eps(si.p);
