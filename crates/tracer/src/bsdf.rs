@@ -259,6 +259,21 @@ impl Bsdf<'_> {
             .eval(self.frame.to_local(wo), self.frame.to_local(wi))
     }
 
+    /// False when [`Bsdf::eval`] is zero for geometric reasons alone (either direction below the
+    /// geometric or the shading horizon); a cheap test before an expensive evaluation.
+    pub fn may_reflect(&self, wo: Vec3, wi: Vec3) -> bool {
+        wi.dot(self.ng) > 0.0
+            && wo.dot(self.ng) > 0.0
+            && wi.dot(self.frame.n) > 0.0
+            && wo.dot(self.frame.n) > 0.0
+    }
+
+    /// Whether an evaluation costs more than a shadow ray (a measured BTF reads 9 slices), so
+    /// that light sampling should test visibility first.
+    pub fn is_expensive(&self) -> bool {
+        matches!(&self.model, BsdfModel::Btf(b) if b.reads_slices())
+    }
+
     /// Samples a world-space incident direction.
     pub fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         let s = self.model.sample(self.frame.to_local(wo), u, uc)?;

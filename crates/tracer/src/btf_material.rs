@@ -460,6 +460,13 @@ impl BtfBsdf<'_> {
         self.seed = seed;
     }
 
+    /// Whether evaluating reads slices (the full BTF, at a camera vertex or with the full BTF at
+    /// bounces).
+    pub fn reads_slices(&self) -> bool {
+        self.material.mode == BtfMode::Full
+            && !(self.bounced && self.material.indirect == BtfIndirect::Mean)
+    }
+
     /// Marks the vertex as reached by a bounce rather than a camera ray.
     pub fn set_bounced(&mut self, bounced: bool) {
         self.bounced = bounced;

@@ -103,16 +103,27 @@ impl Integrator<'_> {
             }
             let wo = si.wo;
             let eps = Self::eps(si.p);
+            // Light sampling: Some(f) to go on with (f known, or None = evaluate once visible), None
+            // to skip the light. An expensive BSDF is evaluated only for lights the shadow ray
+            // sees; the values, and so the image, are the same either way.
+            let visibility_first = bsdf.is_expensive();
+            let light_f = |wi: Vec3| -> Option<Option<Vec3>> {
+                if visibility_first {
+                    bsdf.may_reflect(wo, wi).then_some(None)
+                } else {
+                    let f = bsdf.eval(wo, wi);
+                    (f != Vec3::ZERO).then_some(Some(f))
+                }
+            };
 
             // (a) Punctual lights.
             for light in &scene.lights {
                 let Some(ls) = light.sample_li(si.p) else {
                     continue;
                 };
-                let f = bsdf.eval(wo, ls.wi);
-                if f == Vec3::ZERO {
+                let Some(f) = light_f(ls.wi) else {
                     continue;
-                }
+                };
                 let origin = si.spawn_origin(ls.wi);
                 let tmax = if ls.distance.is_finite() {
                     ls.distance * (1.0 - 1e-4) - eps
@@ -121,6 +132,7 @@ impl Integrator<'_> {
                 };
                 counters.shadow += 1;
                 if !self.accel.occluded(origin, ls.wi, 0.0, tmax) {
+                    let f = f.unwrap_or_else(|| bsdf.eval(wo, ls.wi));
                     radiance += beta * f * ls.li;
                 }
             }
@@ -139,21 +151,22 @@ impl Integrator<'_> {
                         &scene.materials[scene.triangles[a.triangle as usize].material as usize];
                     let visible_side = cos_front > 0.0 || light_slot.double_sided;
                     let cos_l = cos_front.abs();
-                    if visible_side && cos_l > 1e-8 {
-                        let f = bsdf.eval(wo, wi);
-                        if f != Vec3::ZERO {
-                            let le = light_slot.material.emission_at(&a.uv, &scene.images);
-                            let pdf_l = a.pdf_area * dist2 / cos_l;
-                            let origin = si.spawn_origin(wi);
-                            let tmax = dist * (1.0 - 1e-4) - 2.0 * eps;
-                            counters.shadow += 1;
-                            if le != Vec3::ZERO
-                                && pdf_l > 0.0
-                                && !self.accel.occluded(origin, wi, 0.0, tmax)
-                            {
-                                let w = power_heuristic(pdf_l, bsdf.pdf(wo, wi));
-                                radiance += beta * f * le * (w / pdf_l);
-                            }
+                    if visible_side
+                        && cos_l > 1e-8
+                        && let Some(f) = light_f(wi)
+                    {
+                        let le = light_slot.material.emission_at(&a.uv, &scene.images);
+                        let pdf_l = a.pdf_area * dist2 / cos_l;
+                        let origin = si.spawn_origin(wi);
+                        let tmax = dist * (1.0 - 1e-4) - 2.0 * eps;
+                        counters.shadow += 1;
+                        if le != Vec3::ZERO
+                            && pdf_l > 0.0
+                            && !self.accel.occluded(origin, wi, 0.0, tmax)
+                        {
+                            let f = f.unwrap_or_else(|| bsdf.eval(wo, wi));
+                            let w = power_heuristic(pdf_l, bsdf.pdf(wo, wi));
+                            radiance += beta * f * le * (w / pdf_l);
                         }
                     }
                 }
@@ -161,17 +174,19 @@ impl Integrator<'_> {
 
             // (c) Environment.
             let u_env = sampler.next_2d();
-            if env_sampled && let Some(es) = self.env.sample(u_env) {
-                let f = bsdf.eval(wo, es.wi);
-                if f != Vec3::ZERO && es.le != Vec3::ZERO {
-                    counters.shadow += 1;
-                    if !self
-                        .accel
-                        .occluded(si.spawn_origin(es.wi), es.wi, 0.0, f32::INFINITY)
-                    {
-                        let w = power_heuristic(es.pdf, bsdf.pdf(wo, es.wi));
-                        radiance += beta * f * es.le * (w / es.pdf);
-                    }
+            if env_sampled
+                && let Some(es) = self.env.sample(u_env)
+                && es.le != Vec3::ZERO
+                && let Some(f) = light_f(es.wi)
+            {
+                counters.shadow += 1;
+                if !self
+                    .accel
+                    .occluded(si.spawn_origin(es.wi), es.wi, 0.0, f32::INFINITY)
+                {
+                    let f = f.unwrap_or_else(|| bsdf.eval(wo, es.wi));
+                    let w = power_heuristic(es.pdf, bsdf.pdf(wo, es.wi));
+                    radiance += beta * f * es.le * (w / es.pdf);
                 }
             }
 
