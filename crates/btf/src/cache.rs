@@ -426,6 +426,10 @@ impl SliceCache {
         // still hold `&Slice` borrowed from it, so the reference is dropped only after they unpin.
         let arc = unsafe { Arc::from_raw(p) };
         guard.defer(move || drop(arc));
+        // Hand the deferred free to the global queue and collect now: left in the thread's bag,
+        // evicted slices pile up faster than pinning alone collects them when nearly every
+        // evaluation misses (measured: 2 GB resident at a 2 MB budget before this).
+        guard.flush();
         self.resident.fetch_sub(self.slice_bytes, Ordering::AcqRel);
         true
     }
