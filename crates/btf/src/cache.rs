@@ -9,7 +9,10 @@
 //!
 //! Readers are protected by epoch-based reclamation (`crossbeam-epoch`, already in rayon's tree): a
 //! caller pins the epoch ([`pin`]) and borrows slices for as long as the guard lives; an evicted slice
-//! is freed only once every thread pinned at its eviction has unpinned.
+//! is freed only once every thread pinned at its eviction has unpinned. Reclamation is
+//! process-wide: a thread pinned through a slow decode holds frees back until it unpins, so the memory
+//! beyond the budget is at most the slices evicted meanwhile (each eviction hands its free to the
+//! global queue at once, so nothing waits in a thread's private bag).
 //!
 //! Budget: one atomic counts the bytes of slices the cache owns, *including* decodes in flight. A miss
 //! first reserves its slice's bytes (evicting until the reservation fits), then decodes outside any
