@@ -126,14 +126,6 @@ struct Stripe {
 
 const STRIPES: usize = 16;
 
-/// How a lookup was answered.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Outcome {
-    Hit,
-    Miss,
-    Wait,
-}
-
 /// A thread-safe, byte-bounded cache of decoded slices with lock-free hits.
 pub struct SliceCache {
     source: Arc<dyn SliceSource>,
@@ -245,7 +237,7 @@ impl SliceCache {
     ) -> Result<&'a Slice, BtfError> {
         let r = self.fetch(light, view, guard);
         self.count(1);
-        Ok(r?.0)
+        r
     }
 
     /// Adds `lookups` requests to the statistics (misses and waits are counted where they happen).
@@ -263,7 +255,7 @@ impl SliceCache {
         light: u32,
         view: u32,
         guard: &'a Guard,
-    ) -> Result<(&'a Slice, Outcome), BtfError> {
+    ) -> Result<&'a Slice, BtfError> {
         if light >= self.lights || view >= self.views {
             return Err(BtfError::SliceIndex {
                 light,
@@ -279,7 +271,7 @@ impl SliceCache {
             self.touch(slot);
             // SAFETY: a non-null slot holds the cache's reference to a live slice; eviction frees it only
             // through `guard.defer`, after every thread pinned now (this one included) has unpinned.
-            return Ok((unsafe { &*p }, Outcome::Hit));
+            return Ok(unsafe { &*p });
         }
         self.fetch_slow(key, light, view, guard)
     }
@@ -300,7 +292,7 @@ impl SliceCache {
         light: u32,
         view: u32,
         guard: &'a Guard,
-    ) -> Result<(&'a Slice, Outcome), BtfError> {
+    ) -> Result<&'a Slice, BtfError> {
         let slot = &self.slots[key as usize];
         let flight = {
             let mut inflight = lock(&self.inflight);
@@ -309,7 +301,7 @@ impl SliceCache {
             if !p.is_null() {
                 self.touch(slot);
                 // SAFETY: as in `fetch`.
-                return Ok((unsafe { &*p }, Outcome::Hit));
+                return Ok(unsafe { &*p });
             }
             if let Some(f) = inflight.get(&key) {
                 let f = f.clone();
@@ -321,7 +313,7 @@ impl SliceCache {
                 // valid for `'a` even if it is evicted the moment it lands.
                 guard.defer(move || drop(arc));
                 // SAFETY: `arc` is alive until `guard` unpins.
-                return Ok((unsafe { &*p }, Outcome::Wait));
+                return Ok(unsafe { &*p });
             }
             let f = Arc::new(Flight {
                 done: Mutex::new(None),
@@ -364,7 +356,7 @@ impl SliceCache {
         flight.cv.notify_all();
         let p = Arc::as_ptr(&r?);
         // SAFETY: `p` is the slot's reference, which eviction frees only after this thread unpins.
-        Ok((unsafe { &*p }, Outcome::Miss))
+        Ok(unsafe { &*p })
     }
 
     fn wait(f: &Flight) -> Result<Arc<Slice>, BtfError> {

@@ -273,7 +273,7 @@ impl Btf {
         };
         self.cache.count(n as u64);
         for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
-            set.slices[k] = Some(self.cache.fetch(l, v, guard)?.0);
+            set.slices[k] = Some(self.cache.fetch(l, v, guard)?);
             set.weights[k] = w;
             set.pairs[k] = (l, v);
         }

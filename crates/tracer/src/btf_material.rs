@@ -177,7 +177,6 @@ pub struct BtfMaterial {
     pub filter: BtfFilter,
     /// What vertices reached by a bounce evaluate (`Full` mode).
     pub indirect: BtfIndirect,
-    means: Vec<Vec3>,
     smooth: Option<Arc<Slice>>,
     mean: Vec3,
     sampler: Option<BtfSampler>,
@@ -206,12 +205,9 @@ impl BtfMaterial {
             BtfMode::Smooth => Some(btf.smooth_slice()?),
             _ => None,
         };
-        let (sampler, means) = match mode {
-            BtfMode::Full => {
-                let table = btf.mean_reflectance_table()?;
-                (Some(BtfSampler::new(&btf, table)), table.to_vec())
-            }
-            _ => (None, Vec::new()),
+        let sampler = match mode {
+            BtfMode::Full => Some(BtfSampler::new(&btf, btf.mean_reflectance_table()?)),
+            _ => None,
         };
         Ok(BtfMaterial {
             name,
@@ -222,7 +218,6 @@ impl BtfMaterial {
             mode,
             filter: BtfFilter::Exact,
             indirect: BtfIndirect::Full,
-            means,
             smooth,
             mean,
             sampler,
@@ -306,20 +301,22 @@ impl BtfMaterial {
         let Some(lights) = self.btf.light_weights(wi) else {
             return Vec3::ZERO;
         };
+        let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
+        let (pairs, n) = btf::combine(&lights, views);
         if bounced && self.indirect == BtfIndirect::Mean {
-            self.eval_calls.fetch_add(1, Ordering::Relaxed);
+            // Computed when the material was made (Full mode), so this only reads it.
+            let Ok(means) = self.btf.mean_reflectance_table() else {
+                return Vec3::ZERO;
+            };
             let nv = self.btf.source().views().len();
-            let (pairs, n) = btf::combine(&lights, views);
             return pairs[..n]
                 .iter()
-                .map(|&(l, v, w)| w * self.means[l as usize * nv + v as usize])
+                .map(|&(l, v, w)| w * means[l as usize * nv + v as usize])
                 .sum();
         }
-        let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
         let start = calls
             .is_multiple_of(TIMING_STRIDE)
             .then(std::time::Instant::now);
-        let (pairs, n) = btf::combine(&lights, views);
         let picked;
         let pairs = match self.filter {
             BtfFilter::Exact => &pairs[..n],
@@ -410,17 +407,10 @@ impl std::fmt::Debug for BtfMaterial {
 /// direction at a vertex draws independently, and the same inputs always give the same number.
 #[inline]
 fn filter_random(seed: u32, wi: Vec3) -> f32 {
-    let mut h = seed
-        ^ wi.x.to_bits().wrapping_mul(0x9E37_79B1)
-        ^ wi.y.to_bits().wrapping_mul(0x85EB_CA77)
-        ^ wi.z.to_bits().wrapping_mul(0xC2B2_AE3D);
-    // murmur3's finaliser.
-    h ^= h >> 16;
-    h = h.wrapping_mul(0x85EB_CA6B);
-    h ^= h >> 13;
-    h = h.wrapping_mul(0xC2B2_AE35);
-    h ^= h >> 16;
-    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+    let bits =
+        (wi.x.to_bits() as u64) << 32 ^ (wi.y.to_bits() as u64) << 11 ^ wi.z.to_bits() as u64;
+    let h = crate::sampler::mix64(bits ^ (seed as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    (h >> 40) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// The pair whose weight interval holds `u`, given weight 1 (weights sum to 1).
@@ -555,6 +545,27 @@ mod tests {
         (dir, Arc::new(b))
     }
 
+    /// The full BTF on an identity tile map whose texture is the sample.
+    fn full_material(b: &Arc<Btf>) -> BtfMaterial {
+        let tiles = Arc::new(TileSet::identity(b.width(), b.height()));
+        BtfMaterial::new(
+            "m".into(),
+            PathBuf::from("d"),
+            b.clone(),
+            tiles,
+            (b.width(), b.height()),
+            BtfMode::Full,
+        )
+        .unwrap()
+    }
+
+    /// A direction of the upper hemisphere, kept off the horizon.
+    fn hemi(u: Vec2) -> Vec3 {
+        let z = 0.05 + 0.95 * u.x;
+        let r = (1.0 - z * z).sqrt();
+        Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z)
+    }
+
     /// The tabulated sampler is a density: it integrates to one over the hemisphere, `sample`
     /// reports the density `pdf` gives, and f/pdf stays bounded by 2π·B/ε.
     #[test]
@@ -601,26 +612,9 @@ mod tests {
     #[test]
     fn stochastic_filter_averages_to_the_exact_sum() {
         let (_dir, b) = dataset();
-        let make = |filter| {
-            let tiles = Arc::new(TileSet::identity(b.width(), b.height()));
-            BtfMaterial::new(
-                "m".into(),
-                PathBuf::from("d"),
-                b.clone(),
-                tiles,
-                (b.width(), b.height()),
-                BtfMode::Full,
-            )
-            .unwrap()
-            .with_filter(filter)
-        };
-        let (exact, stochastic) = (make(BtfFilter::Exact), make(BtfFilter::Stochastic));
+        let exact = full_material(&b);
+        let stochastic = full_material(&b).with_filter(BtfFilter::Stochastic);
         let mut rng = Sampler::new(3, 0, 0);
-        let hemi = |u: Vec2| {
-            let z = 0.05 + 0.95 * u.x;
-            let r = (1.0 - z * z).sqrt();
-            Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z)
-        };
         for _ in 0..40 {
             let (uv, wi, wo) = (rng.next_2d(), hemi(rng.next_2d()), hemi(rng.next_2d()));
             let want = exact.eval(uv, wi, wo);
@@ -663,34 +657,11 @@ mod tests {
     #[test]
     fn mean_at_bounces_is_the_spatial_average_of_the_exact_btf() {
         let (_dir, b) = dataset();
-        let tiles = Arc::new(TileSet::identity(b.width(), b.height()));
         let (w, h) = (b.width(), b.height());
-        let exact = BtfMaterial::new(
-            "m".into(),
-            PathBuf::from("d"),
-            b.clone(),
-            tiles.clone(),
-            (w, h),
-            BtfMode::Full,
-        )
-        .unwrap();
-        let mean = BtfMaterial::new(
-            "m".into(),
-            PathBuf::from("d"),
-            b.clone(),
-            tiles,
-            (w, h),
-            BtfMode::Full,
-        )
-        .unwrap()
-        .with_indirect(BtfIndirect::Mean);
+        let exact = full_material(&b);
+        let mean = full_material(&b).with_indirect(BtfIndirect::Mean);
         let mut rng = Sampler::new(5, 0, 0);
         for _ in 0..20 {
-            let hemi = |u: Vec2| {
-                let z = 0.05 + 0.95 * u.x;
-                let r = (1.0 - z * z).sqrt();
-                Vec3::new(r * (TAU * u.y).cos(), r * (TAU * u.y).sin(), z)
-            };
             let (wi, wo) = (hemi(rng.next_2d()), hemi(rng.next_2d()));
             let mut avg = Vec3::ZERO;
             for y in 0..h {
