@@ -110,10 +110,16 @@ struct Flight {
 }
 
 /// One (light, view) pair: the resident slice (from `Arc::into_raw`, the cache's reference) or null,
-/// and the miss clock at its last use.
+/// the miss clock at its last use, and where the slice's samples start ([`Slice::prefetch_hint`]).
+///
+/// The hint sits beside the pointer so that [`SliceCache::prefetch`] learns the texel address from
+/// the slot's cache line alone, without a dependent miss on the slice header. It is only ever
+/// prefetched, never read through, so a stale hint (the slice was evicted meanwhile) costs a wasted
+/// prefetch and nothing else.
 struct Slot {
     slice: AtomicPtr<Slice>,
     stamp: AtomicU64,
+    hint: AtomicU64,
 }
 
 /// Lookup counter, striped by thread so that counting writes only the counting thread's cache line.
@@ -179,6 +185,7 @@ impl SliceCache {
             .map(|_| Slot {
                 slice: AtomicPtr::new(std::ptr::null_mut()),
                 stamp: AtomicU64::new(0),
+                hint: AtomicU64::new(0),
             })
             .collect();
         Ok(SliceCache {
@@ -246,6 +253,23 @@ impl SliceCache {
         self.stripes[stripe_index()]
             .lookups
             .fetch_add(lookups, Ordering::Relaxed);
+    }
+
+    /// Starts loading, into the CPU caches, the header and the given taps' texels of the slice
+    /// (light, view) if it is resident; does nothing otherwise (no decode, no statistics). A hint
+    /// for a later [`SliceCache::get_in`]: issued well before the reads (before a ray is traced),
+    /// it hides their memory latency.
+    #[inline]
+    pub(crate) fn prefetch(&self, light: u32, view: u32, idx: &[usize; 4]) {
+        if light >= self.lights || view >= self.views {
+            return;
+        }
+        let slot = &self.slots[(light * self.views + view) as usize];
+        let p = slot.slice.load(Ordering::Relaxed);
+        if !p.is_null() {
+            crate::slice::prefetch_line(p as usize);
+            crate::slice::prefetch_taps(slot.hint.load(Ordering::Relaxed), idx);
+        }
     }
 
     /// [`SliceCache::get_in`] without counting the lookup.
@@ -344,6 +368,7 @@ impl SliceCache {
                 self.bytes_decoded
                     .fetch_add(self.slice_bytes as u64, Ordering::Relaxed);
                 slot.stamp.store(now, Ordering::Relaxed);
+                slot.hint.store(s.prefetch_hint(), Ordering::Relaxed);
                 slot.slice
                     .store(Arc::into_raw(s.clone()) as *mut Slice, Ordering::Release);
             }

@@ -280,6 +280,24 @@ impl Btf {
         Ok(set)
     }
 
+    /// Starts loading what [`SliceSet::taps`] over these pairs and texels will read (slice headers
+    /// and texel lines of resident slices) without waiting for it and without pinning: call it
+    /// well before the evaluation, e.g. before tracing the ray whose result the evaluation waits
+    /// for, so that the memory latency of 9 scattered slices overlaps that work. Values are
+    /// unaffected; slices not resident are left alone.
+    #[inline]
+    pub fn prefetch(&self, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4]) {
+        let (wd, ht) = (self.width, self.height);
+        let idx = texels.map(|(x, y)| {
+            let x = if x < wd { x } else { x % wd };
+            let y = if y < ht { y } else { y % ht };
+            (y as usize * wd as usize + x as usize) * 3
+        });
+        for &(l, v, _) in pairs {
+            self.cache.prefetch(l, v, &idx);
+        }
+    }
+
     /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`pin`], [`Btf::prepare`], bilinear. Zero below
     /// the horizon. The value includes cos θ_i (DESIGN.md §3).
     #[inline]

@@ -261,6 +261,18 @@ impl Slice {
         }
     }
 
+    /// Where the samples start, with the bytes per sample in the top byte: what
+    /// [`prefetch_taps`] needs to request texels without reading this header.
+    #[inline]
+    pub(crate) fn prefetch_hint(&self) -> u64 {
+        let (ptr, bytes) = match &self.data {
+            SliceData::U8(v) => (v.as_ptr() as u64, 1u64),
+            SliceData::U16(v) => (v.as_ptr() as u64, 2),
+            SliceData::F32(v) => (v.as_ptr() as u64, 4),
+        };
+        (ptr & ((1 << 56) - 1)) | bytes << 56
+    }
+
     /// Σ_j w[j] · texel at flat channel index idx[j]: the four bilinear taps, one dispatch on the storage.
     #[inline(always)]
     pub(crate) fn taps4(&self, idx: &[usize; 4], w: &[f32; 4]) -> [f32; 3] {
@@ -316,6 +328,37 @@ impl Slice {
         self.lut = e.lut8();
         self
     }
+}
+
+/// Asks the memory system for the cache lines of four taps (flat channel indices) of the slice
+/// whose [`Slice::prefetch_hint`] is `hint`. Only a hint: nothing is read, so a stale or zero
+/// hint is harmless.
+#[inline(always)]
+pub(crate) fn prefetch_taps(hint: u64, idx: &[usize; 4]) {
+    let base = (hint & ((1 << 56) - 1)) as usize;
+    let bytes = (hint >> 56) as usize;
+    let first = |i: usize| base.wrapping_add(i * bytes);
+    let last = |i: usize| base.wrapping_add((i + 3) * bytes).wrapping_sub(1);
+    // Taps (0, 1) and (2, 3) are row neighbours: one or two lines per row, requested once each.
+    for r in [0, 2] {
+        let (a, b) = (first(idx[r]), last(idx[r + 1]));
+        prefetch_line(a);
+        if b >> 6 != a >> 6 {
+            prefetch_line(b);
+        }
+    }
+}
+
+/// Asks for the cache line holding `addr` (a hint: nothing is read).
+#[inline(always)]
+pub(crate) fn prefetch_line(addr: usize) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `_mm_prefetch` never faults and does not dereference in the language's sense.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(addr as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = addr;
 }
 
 #[cfg(test)]

@@ -200,6 +200,19 @@ impl Bxdf for Lambert {
     }
 }
 
+/// A direction drawn by [`Bsdf::sample_deferred`], its value possibly still to be worked out.
+#[derive(Clone, Copy, Debug)]
+pub struct DeferredSample {
+    /// World-space incident direction.
+    pub wi: Vec3,
+    /// Solid-angle density it was drawn with.
+    pub pdf: f32,
+    /// Local (ω_o, ω_i) to evaluate at, exactly as [`Bsdf::sample`] does.
+    local: (Vec3, Vec3),
+    /// The value, when it was cheap enough to compute at once.
+    f: Option<Vec3>,
+}
+
 /// The reflectance models a surface can have.
 #[derive(Clone, Debug)]
 pub enum BsdfModel<'a> {
@@ -286,6 +299,51 @@ impl Bsdf<'_> {
             f: s.f,
             pdf: s.pdf,
         })
+    }
+
+    /// Starts loading what evaluating (`wo`, `wi`) will read (a measured BTF's slices), so that
+    /// their memory latency overlaps the caller's next step, e.g. the shadow ray towards `wi`.
+    /// A no-op for analytic models; never changes a value.
+    #[inline]
+    pub fn prefetch(&self, wo: Vec3, wi: Vec3) {
+        if let BsdfModel::Btf(b) = &self.model {
+            b.prefetch(self.frame.to_local(wo), self.frame.to_local(wi));
+        }
+    }
+
+    /// [`Bsdf::sample`] that, for an expensive BSDF ([`Bsdf::is_expensive`]), leaves the value
+    /// for [`Bsdf::value`] and starts loading what that will read: the caller traces the sampled
+    /// ray in between, which hides the memory latency. The same direction, density and value as
+    /// [`Bsdf::sample`] for the same inputs.
+    pub fn sample_deferred(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<DeferredSample> {
+        match &self.model {
+            BsdfModel::Btf(b) if b.reads_slices() => {
+                let wo_local = self.frame.to_local(wo);
+                let (wi_local, pdf) = b.sample_direction(wo_local, u, uc)?;
+                let wi = self.frame.to_world(wi_local);
+                if wi.dot(self.ng) <= 0.0 {
+                    return None;
+                }
+                b.prefetch(wo_local, wi_local);
+                Some(DeferredSample {
+                    wi,
+                    pdf,
+                    local: (wo_local, wi_local),
+                    f: None,
+                })
+            }
+            _ => self.sample(wo, u, uc).map(|s| DeferredSample {
+                wi: s.wi,
+                pdf: s.pdf,
+                local: (Vec3::ZERO, Vec3::ZERO),
+                f: Some(s.f),
+            }),
+        }
+    }
+
+    /// The value f·cos θ_i of a [`Bsdf::sample_deferred`] sample of this BSDF.
+    pub fn value(&self, s: &DeferredSample) -> Vec3 {
+        s.f.unwrap_or_else(|| self.model.eval(s.local.0, s.local.1))
     }
 
     /// The density [`Self::sample`] draws world-space `wi` with.

@@ -12,12 +12,13 @@
 
 use crate::bsdf::{BsdfSample, Bxdf, luminance};
 use crate::distribution::Distribution2D;
+use crate::striped::StripedCounter;
 use btf::{Btf, Slice, Weights3};
 use glam::{Vec2, Vec3};
 use roller::TileSet;
+use std::cell::Cell;
 use std::f32::consts::{FRAC_1_PI, PI, TAU};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// How a BTF material is shown (paper §3.4 "disable data loading for preview", and `--smooth`).
@@ -181,8 +182,8 @@ pub struct BtfMaterial {
     mean: Vec3,
     sampler: Option<BtfSampler>,
     error: Mutex<Option<String>>,
-    eval_calls: AtomicU64,
-    eval_nanos_sampled: AtomicU64,
+    eval_calls: StripedCounter,
+    eval_nanos_sampled: StripedCounter,
 }
 
 /// One in this many evaluations is timed; the total is scaled up (two clock reads per call would
@@ -222,8 +223,8 @@ impl BtfMaterial {
             mean,
             sampler,
             error: Mutex::new(None),
-            eval_calls: AtomicU64::new(0),
-            eval_nanos_sampled: AtomicU64::new(0),
+            eval_calls: StripedCounter::default(),
+            eval_nanos_sampled: StripedCounter::default(),
         })
     }
 
@@ -280,7 +281,6 @@ impl BtfMaterial {
     pub fn at(&self, uv: Vec2, wo: Vec3) -> BtfBsdf<'_> {
         BtfBsdf {
             material: self,
-            uv,
             wo,
             seed: 0,
             bounced: false,
@@ -288,6 +288,11 @@ impl BtfMaterial {
                 BtfMode::Full => self.btf.view_weights(wo),
                 _ => None,
             },
+            taps: match self.mode {
+                BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
+                _ => self.taps(uv),
+            },
+            lights: Cell::new(None),
         }
     }
 
@@ -297,11 +302,12 @@ impl BtfMaterial {
         self.at(uv, wo).eval(wo, wi)
     }
 
-    fn eval_full(&self, uv: Vec2, wi: Vec3, views: &Weights3, seed: u32, bounced: bool) -> Vec3 {
-        let Some(lights) = self.btf.light_weights(wi) else {
+    fn eval_full(&self, at: &BtfBsdf<'_>, wi: Vec3, views: &Weights3) -> Vec3 {
+        let (seed, bounced) = (at.seed, at.bounced);
+        let Some(lights) = at.light_weights(wi) else {
             return Vec3::ZERO;
         };
-        let calls = self.eval_calls.fetch_add(1, Ordering::Relaxed);
+        let calls = self.eval_calls.add(1);
         let (pairs, n) = btf::combine(&lights, views);
         if bounced && self.indirect == BtfIndirect::Mean {
             // Computed when the material was made (Full mode), so this only reads it.
@@ -327,10 +333,7 @@ impl BtfMaterial {
         };
         let guard = btf::pin();
         let value = match self.btf.slices(&guard, pairs) {
-            Ok(set) => {
-                let (taps, wts) = self.taps(uv);
-                set.taps(&taps, &wts)
-            }
+            Ok(set) => set.taps(&at.taps.0, &at.taps.1),
             Err(e) => {
                 self.record_error(e.to_string());
                 Vec3::ZERO
@@ -338,18 +341,18 @@ impl BtfMaterial {
         };
         if let Some(start) = start {
             self.eval_nanos_sampled
-                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+                .add(start.elapsed().as_nanos() as u64);
         }
         value
     }
 
-    fn eval_smooth(&self, uv: Vec2, wi: Vec3) -> Vec3 {
+    fn eval_smooth(&self, taps: &([(u32, u32); 4], [f32; 4]), wi: Vec3) -> Vec3 {
         let Some(s) = &self.smooth else {
             return Vec3::ZERO;
         };
-        let (taps, wts) = self.taps(uv);
+        let (taps, wts) = taps;
         let mut acc = Vec3::ZERO;
-        for (&(sx, sy), &wt) in taps.iter().zip(&wts) {
+        for (&(sx, sy), &wt) in taps.iter().zip(wts) {
             acc += wt * Vec3::from(s.texel(sx, sy));
         }
         acc * wi.z
@@ -383,8 +386,8 @@ impl BtfMaterial {
 
     /// Estimated wall time spent in BTF evaluation, summed over threads, and the call count.
     pub fn eval_time(&self) -> (std::time::Duration, u64) {
-        let calls = self.eval_calls.load(Ordering::Relaxed);
-        let sampled = self.eval_nanos_sampled.load(Ordering::Relaxed);
+        let calls = self.eval_calls.sum();
+        let sampled = self.eval_nanos_sampled.sum();
         (
             std::time::Duration::from_nanos(sampled.saturating_mul(TIMING_STRIDE)),
             calls,
@@ -432,7 +435,6 @@ fn pick_pair(pairs: &[(u32, u32, f32)], mut u: f32) -> (u32, u32, f32) {
 #[derive(Clone, Debug)]
 pub struct BtfBsdf<'a> {
     material: &'a BtfMaterial,
-    uv: Vec2,
     /// The local ω_o `views` belongs to.
     wo: Vec3,
     /// Random bits of this path vertex, for [`BtfFilter::Stochastic`].
@@ -441,6 +443,11 @@ pub struct BtfBsdf<'a> {
     bounced: bool,
     /// View interpolation weights of `wo` (`Full` mode, above the horizon).
     views: Option<Weights3>,
+    /// The four source texels around the hit's UV and their bilinear weights (not `Preview`).
+    taps: ([(u32, u32); 4], [f32; 4]),
+    /// The last local ω_i whose light weights were worked out, with them: a prefetch and the
+    /// evaluation after it ask for the same ω_i.
+    lights: Cell<Option<(Vec3, Option<Weights3>)>>,
 }
 
 impl BtfBsdf<'_> {
@@ -460,6 +467,55 @@ impl BtfBsdf<'_> {
     /// Marks the vertex as reached by a bounce rather than a camera ray.
     pub fn set_bounced(&mut self, bounced: bool) {
         self.bounced = bounced;
+    }
+
+    /// Light interpolation weights for local `wi` (remembered for the last `wi` asked about).
+    #[inline]
+    fn light_weights(&self, wi: Vec3) -> Option<Weights3> {
+        if let Some((w, l)) = self.lights.get()
+            && w == wi
+        {
+            return l;
+        }
+        let l = self.material.btf.light_weights(wi);
+        self.lights.set(Some((wi, l)));
+        l
+    }
+
+    /// Starts loading the slices and texels an evaluation for local (`wo`, `wi`) will read, so
+    /// that their memory latency overlaps whatever the caller does before evaluating (trace a
+    /// ray). Does nothing unless evaluating reads slices; never changes a value.
+    #[inline]
+    pub fn prefetch(&self, wo: Vec3, wi: Vec3) {
+        if !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 {
+            return;
+        }
+        let (Some(views), Some(lights)) = (self.views(wo), self.light_weights(wi)) else {
+            return;
+        };
+        let (pairs, n) = btf::combine(&lights, &views);
+        match self.material.filter {
+            BtfFilter::Exact => self.material.btf.prefetch(&pairs[..n], &self.taps.0),
+            BtfFilter::Stochastic => self.material.btf.prefetch(
+                &[pick_pair(&pairs[..n], filter_random(self.seed, wi))],
+                &self.taps.0,
+            ),
+        }
+    }
+
+    /// Draws local ω_i with its density, without evaluating: [`Bxdf::sample`] minus the value.
+    pub fn sample_direction(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let (wi, pdf) = match (&self.material.sampler, self.views(wo)) {
+            (Some(s), Some(views)) => s.sample(&views, u, uc)?,
+            _ => {
+                let wi = crate::sampling::cosine_hemisphere(u);
+                (wi, wi.z * FRAC_1_PI)
+            }
+        };
+        (pdf > 0.0 && wi.z > 0.0).then_some((wi, pdf))
     }
 
     /// View weights for `wo`: the ones made at the hit when `wo` is its ω_o (always, from the
@@ -482,9 +538,9 @@ impl Bxdf for BtfBsdf<'_> {
         let m = self.material;
         match m.mode {
             BtfMode::Preview => m.mean * wi.z,
-            BtfMode::Smooth => m.eval_smooth(self.uv, wi),
+            BtfMode::Smooth => m.eval_smooth(&self.taps, wi),
             BtfMode::Full => match self.views(wo) {
-                Some(views) => m.eval_full(self.uv, wi, &views, self.seed, self.bounced),
+                Some(views) => m.eval_full(self, wi, &views),
                 None => Vec3::ZERO,
             },
         }
@@ -493,19 +549,7 @@ impl Bxdf for BtfBsdf<'_> {
     /// Draws ω_i: the tabulated sampler for the full BTF, cosine sampling for the Lambertian
     /// stand-ins.
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
-            return None;
-        }
-        let (wi, pdf) = match (&self.material.sampler, self.views(wo)) {
-            (Some(s), Some(views)) => s.sample(&views, u, uc)?,
-            _ => {
-                let wi = crate::sampling::cosine_hemisphere(u);
-                (wi, wi.z * FRAC_1_PI)
-            }
-        };
-        if pdf <= 0.0 || wi.z <= 0.0 {
-            return None;
-        }
+        let (wi, pdf) = self.sample_direction(wo, u, uc)?;
         Some(BsdfSample {
             wi,
             f: self.eval(wo, wi),
@@ -682,5 +726,92 @@ mod tests {
             let uv = Vec2::new(0.3, 0.7);
             assert_eq!(mean.at(uv, wo).eval(wo, wi), exact.eval(uv, wi, wo));
         }
+    }
+
+    /// Prefetching changes nothing: the same values, for every filter and at bounces, whether or
+    /// not the slices are resident yet; and it loads nothing (no lookup, no miss, no decode).
+    #[test]
+    fn prefetch_changes_no_value_and_loads_nothing() {
+        let (_dir, b) = dataset();
+        let materials = [
+            full_material(&b),
+            full_material(&b).with_filter(BtfFilter::Stochastic),
+            full_material(&b).with_indirect(BtfIndirect::Mean),
+        ];
+        b.cache().reset_stats();
+        let mut rng = Sampler::new(11, 0, 0);
+        for m in &materials {
+            let (uv, wi, wo) = (rng.next_2d(), hemi(rng.next_2d()), hemi(rng.next_2d()));
+            let before = b.stats();
+            let bsdf = m.at(uv, wo);
+            bsdf.prefetch(wo, wi);
+            let after = b.stats();
+            assert_eq!(
+                (after.lookups, after.misses, after.resident_bytes),
+                (before.lookups, before.misses, before.resident_bytes),
+                "a prefetch loaded slices"
+            );
+        }
+        for _ in 0..200 {
+            let (uv, wi, wo) = (rng.next_2d(), hemi(rng.next_2d()), hemi(rng.next_2d()));
+            let seed = rng.next_u32();
+            for m in &materials {
+                for bounced in [false, true] {
+                    let mut plain = m.at(uv, wo);
+                    plain.set_seed(seed);
+                    plain.set_bounced(bounced);
+                    let warned = plain.clone();
+                    // Evaluating another direction after a prefetch: the weights remembered for
+                    // the prefetched one must not leak into it.
+                    let other = hemi(rng.next_2d());
+                    warned.prefetch(wo, wi);
+                    assert_eq!(warned.eval(wo, other), plain.eval(wo, other));
+                    warned.prefetch(wo, wi);
+                    assert_eq!(warned.eval(wo, wi), plain.eval(wo, wi));
+                }
+            }
+        }
+    }
+
+    /// A deferred sample (direction now, value after the ray is traced) is the immediate sample:
+    /// the same direction, density and value, bit for bit, on random frames and inputs.
+    #[test]
+    fn deferred_sample_is_the_immediate_sample() {
+        use crate::bsdf::{Bsdf, BsdfModel};
+        use crate::frame::Frame;
+        let (_dir, b) = dataset();
+        let materials = [
+            full_material(&b),
+            full_material(&b).with_filter(BtfFilter::Stochastic),
+        ];
+        let mut rng = Sampler::new(13, 0, 0);
+        let mut deferred_some = 0;
+        for _ in 0..300 {
+            let n = (hemi(rng.next_2d()) + Vec3::new(0.3, -0.2, 0.1)).normalize();
+            let frame = Frame::from_normal(n);
+            let wo = frame.to_world(hemi(rng.next_2d()));
+            let (uv, u, uc, seed) = (rng.next_2d(), rng.next_2d(), rng.next_f32(), rng.next_u32());
+            for m in &materials {
+                let mut model = m.at(uv, frame.to_local(wo));
+                model.set_seed(seed);
+                let bsdf = Bsdf {
+                    frame,
+                    ng: n,
+                    model: BsdfModel::Btf(model),
+                };
+                let now = bsdf.sample(wo, u, uc);
+                let later = bsdf.sample_deferred(wo, u, uc);
+                match (now, later) {
+                    (None, None) => {}
+                    (Some(a), Some(d)) => {
+                        assert_eq!((a.wi, a.pdf), (d.wi, d.pdf));
+                        assert_eq!(a.f, bsdf.value(&d));
+                        deferred_some += 1;
+                    }
+                    (a, d) => panic!("sample {a:?} but deferred {d:?}"),
+                }
+            }
+        }
+        assert!(deferred_some > 300, "only {deferred_some} samples compared");
     }
 }

@@ -63,9 +63,18 @@ impl Integrator<'_> {
         let mut prev_pdf = 0.0f32;
         let mut depth = 0u32;
         let env_sampled = !self.env.is_black();
+        // A bounce off an expensive BSDF whose value is worked out after its ray is traced.
+        let mut pending: Option<(crate::bsdf::Bsdf<'_>, crate::bsdf::DeferredSample)> = None;
         loop {
             counters.closest += 1;
-            let Some(hit) = self.accel.closest(o, d, 0.0, f32::INFINITY) else {
+            let hit = self.accel.closest(o, d, 0.0, f32::INFINITY);
+            if let Some((b, s)) = pending.take() {
+                beta *= b.value(&s) / s.pdf;
+                if beta == Vec3::ZERO || !beta.is_finite() {
+                    break;
+                }
+            }
+            let Some(hit) = hit else {
                 let le = self.env.le(d);
                 if le != Vec3::ZERO {
                     let w = if depth == 0 || !env_sampled {
@@ -109,7 +118,11 @@ impl Integrator<'_> {
             let visibility_first = bsdf.is_expensive();
             let light_f = |wi: Vec3| -> Option<Option<Vec3>> {
                 if visibility_first {
-                    bsdf.may_reflect(wo, wi).then_some(None)
+                    let may = bsdf.may_reflect(wo, wi);
+                    if may {
+                        bsdf.prefetch(wo, wi);
+                    }
+                    may.then_some(None)
                 } else {
                     let f = bsdf.eval(wo, wi);
                     (f != Vec3::ZERO).then_some(Some(f))
@@ -194,6 +207,19 @@ impl Integrator<'_> {
             let u_bsdf = sampler.next_2d();
             let u_lobe = sampler.next_f32();
             let u_rr = sampler.next_f32();
+            if visibility_first && depth + 1 < RR_START {
+                // No roulette at the next depth, so nothing needs the value before the ray is
+                // traced: trace it while the BSDF's slices load (the same value, applied after).
+                let Some(s) = bsdf.sample_deferred(wo, u_bsdf, u_lobe) else {
+                    break;
+                };
+                prev_pdf = s.pdf;
+                depth += 1;
+                o = si.spawn_origin(s.wi);
+                d = s.wi;
+                pending = Some((bsdf, s));
+                continue;
+            }
             let Some(bs) = bsdf.sample(wo, u_bsdf, u_lobe) else {
                 break;
             };

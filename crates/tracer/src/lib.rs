@@ -33,6 +33,7 @@ pub mod render;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
+pub mod striped;
 pub mod texture;
 
 pub use error::TracerError;
