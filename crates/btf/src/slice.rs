@@ -280,13 +280,12 @@ impl Slice {
         match &self.data {
             // Linear 8-bit (Bonn's default): the table is x/255, so weigh the bytes and scale once.
             SliceData::U8(v) if self.encoding == Encoding::Linear => {
-                for j in 0..4 {
-                    let p = &v[idx[j]..idx[j] + 3];
-                    t[0] += w[j] * p[0] as f32;
-                    t[1] += w[j] * p[1] as f32;
-                    t[2] += w[j] * p[2] as f32;
+                #[cfg(target_arch = "x86_64")]
+                if idx[0].max(idx[1]).max(idx[2]).max(idx[3]) + 4 <= v.len() {
+                    // SAFETY: each tap reads the 4 bytes at idx[j] ≤ len − 4.
+                    return unsafe { taps4_linear_u8_sse2(v.as_ptr(), idx, w) };
                 }
-                t = t.map(|c| c * (1.0 / 255.0));
+                t = taps4_linear_u8(v, idx, w);
             }
             SliceData::U8(v) => {
                 let lut = &*self.lut;
@@ -330,6 +329,46 @@ impl Slice {
     }
 }
 
+/// [`Slice::taps4`] of linear 8-bit data (Bonn's default): the table is x/255, so weigh the bytes
+/// and scale once.
+#[inline(always)]
+fn taps4_linear_u8(v: &[u8], idx: &[usize; 4], w: &[f32; 4]) -> [f32; 3] {
+    let mut t = [0.0f32; 3];
+    for j in 0..4 {
+        let p = &v[idx[j]..idx[j] + 3];
+        t[0] += w[j] * p[0] as f32;
+        t[1] += w[j] * p[1] as f32;
+        t[2] += w[j] * p[2] as f32;
+    }
+    t.map(|c| c * (1.0 / 255.0))
+}
+
+/// [`taps4_linear_u8`] with SSE2 (part of every x86-64): one tap's RGB (and
+/// the next byte, weighed and dropped) per vector, the same operations in the same order per
+/// channel as the scalar loop, so the same bits.
+///
+/// # Safety
+/// `p.add(idx[j] + 3)` must be in bounds of one allocation for every j.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn taps4_linear_u8_sse2(p: *const u8, idx: &[usize; 4], w: &[f32; 4]) -> [f32; 3] {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is in the x86-64 baseline; reads are in bounds by the caller's contract.
+    unsafe {
+        let zero = _mm_setzero_si128();
+        let mut acc = _mm_setzero_ps();
+        for j in 0..4 {
+            let bytes = (p.add(idx[j]) as *const i32).read_unaligned();
+            let v = _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(bytes), zero), zero);
+            acc = _mm_add_ps(acc, _mm_mul_ps(_mm_cvtepi32_ps(v), _mm_set1_ps(w[j])));
+        }
+        acc = _mm_mul_ps(acc, _mm_set1_ps(1.0 / 255.0));
+        let mut out = [0.0f32; 4];
+        _mm_storeu_ps(out.as_mut_ptr(), acc);
+        [out[0], out[1], out[2]]
+    }
+}
+
 /// Asks the memory system for the cache lines of four taps (flat channel indices) of the slice
 /// whose [`Slice::prefetch_hint`] is `hint`. Only a hint: nothing is read, so a stale or zero
 /// hint is harmless.
@@ -364,6 +403,24 @@ pub(crate) fn prefetch_line(addr: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    proptest::proptest! {
+        /// The SSE2 taps give the scalar taps' bits, for random bytes, taps and weights.
+        #[test]
+        fn sse2_taps_equal_scalar_taps(
+            data in proptest::collection::vec(proptest::prelude::any::<u8>(), 64..300),
+            pick in proptest::array::uniform4(0.0f64..1.0),
+            w in proptest::array::uniform4(-2.0f32..2.0),
+        ) {
+            let texels = (data.len() - 1) / 3;
+            let idx = pick.map(|p| ((p * texels as f64) as usize).min(texels - 1) * 3);
+            let scalar = taps4_linear_u8(&data, &idx, &w);
+            // SAFETY: idx[j] + 3 ≤ 3·texels ≤ len − 1, so 4 bytes from each tap are in bounds.
+            let simd = unsafe { taps4_linear_u8_sse2(data.as_ptr(), &idx, &w) };
+            proptest::prop_assert_eq!(scalar.map(f32::to_bits), simd.map(f32::to_bits));
+        }
+    }
 
     #[test]
     fn encodings_parse_and_round_trip() {
