@@ -44,6 +44,17 @@ fn unit(v: Vec3) -> Vec3 {
     }
 }
 
+/// Flat channel indices (3 × texel index) of four integer texels in a `w` × `h` slice; coordinates
+/// wrap, with an integer division only for the rare ones outside the slice.
+#[inline]
+fn flat_indices(texels: &[(u32, u32); 4], w: u32, h: u32) -> [usize; 4] {
+    texels.map(|(x, y)| {
+        let x = if x < w { x } else { x % w };
+        let y = if y < h { y } else { y % h };
+        (y as usize * w as usize + x as usize) * 3
+    })
+}
+
 /// Up to nine (light, view, weight) triples; the count says how many are in use.
 pub type Pairs9 = [(u32, u32, f32); 9];
 
@@ -102,12 +113,7 @@ impl SliceSet<'_> {
     /// dispatch per slice for all four taps.
     #[inline]
     pub fn taps(&self, texels: &[(u32, u32); 4], w: &[f32; 4]) -> Vec3 {
-        let (wd, ht) = (self.width, self.height);
-        let idx = texels.map(|(x, y)| {
-            let x = if x < wd { x } else { x % wd };
-            let y = if y < ht { y } else { y % ht };
-            (y as usize * wd as usize + x as usize) * 3
-        });
+        let idx = flat_indices(texels, self.width, self.height);
         let mut acc = [0.0f32; 3];
         for k in 0..self.n {
             if let Some(s) = self.slices[k] {
@@ -287,12 +293,7 @@ impl Btf {
     /// unaffected; slices not resident are left alone.
     #[inline]
     pub fn prefetch(&self, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4]) {
-        let (wd, ht) = (self.width, self.height);
-        let idx = texels.map(|(x, y)| {
-            let x = if x < wd { x } else { x % wd };
-            let y = if y < ht { y } else { y % ht };
-            (y as usize * wd as usize + x as usize) * 3
-        });
+        let idx = flat_indices(texels, self.width, self.height);
         for &(l, v, _) in pairs {
             self.cache.prefetch(l, v, &idx);
         }
