@@ -78,15 +78,26 @@ pub fn write_image(film: &Film, path: &Path) -> Result<()> {
 }
 
 fn write_exr_to(film: &Film, tmp: &Path) -> Result<()> {
+    use exr::prelude::*;
     let w = film.width as usize;
-    exr::prelude::write_rgb_file(tmp, w, film.height as usize, |x, y| {
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
         let p = film.pixels[y * w + x];
         (p.x, p.y, p.z)
-    })
-    .map_err(|e| TracerError::Output {
-        path: tmp.to_path_buf(),
-        message: format!("{e} (check that the folder exists and is writable)"),
-    })
+    });
+    // The default encoding leaves the tile order to the compressing threads, so the same image
+    // gave byte-different files from run to run; in increasing order the file is a function of
+    // the pixels (diffable, checksummable), for one sort of already compressed tiles.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    Image::from_encoded_channels((w, film.height as usize), encoding, channels)
+        .write()
+        .to_file(tmp)
+        .map_err(|e| TracerError::Output {
+            path: tmp.to_path_buf(),
+            message: format!("{e} (check that the folder exists and is writable)"),
+        })
 }
 
 fn write_png_to(film: &Film, tmp: &Path) -> Result<()> {
@@ -138,6 +149,27 @@ pub fn read_exr_rgb(path: &Path) -> Result<(usize, usize, Vec<Vec3>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The same pixels give the same EXR bytes, however the compression threads finish: an image
+    /// of many tiles with random content, written 8 times, with its pixels read back exactly.
+    #[test]
+    fn exr_files_are_a_function_of_the_pixels() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut film = Film::new(700, 300);
+        let mut rng = crate::sampler::Sampler::new(17, 0, 0);
+        for p in film.pixels.iter_mut() {
+            *p = Vec3::new(rng.next_f32(), rng.next_f32() * 4.0, rng.next_f32() * 0.1);
+        }
+        let first = dir.path().join("0.exr");
+        write_image(&film, &first).unwrap();
+        let want = std::fs::read(&first).unwrap();
+        for k in 1..8 {
+            let path = dir.path().join(format!("{k}.exr"));
+            write_image(&film, &path).unwrap();
+            assert!(std::fs::read(&path).unwrap() == want, "write {k} differs");
+        }
+        assert_eq!(read_exr_rgb(&first).unwrap().2, film.pixels);
+    }
 
     #[test]
     fn exr_round_trip_is_exact_and_png_is_srgb() {
