@@ -32,6 +32,7 @@
 use crate::BtfError;
 use crate::dataset::SliceSource;
 use crate::slice::Slice;
+use crate::striped::StripedCounter;
 use crossbeam_epoch as epoch;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicPtr, AtomicU64, AtomicUsize, Ordering};
@@ -122,16 +123,6 @@ struct Slot {
     hint: AtomicU64,
 }
 
-/// Lookup counter, striped by thread so that counting writes only the counting thread's cache line.
-/// Hits are lookups minus misses and waits, which the slow path counts.
-#[derive(Default)]
-#[repr(align(128))]
-struct Stripe {
-    lookups: AtomicU64,
-}
-
-const STRIPES: usize = 16;
-
 /// A thread-safe, byte-bounded cache of decoded slices with lock-free hits.
 pub struct SliceCache {
     source: Arc<dyn SliceSource>,
@@ -145,7 +136,9 @@ pub struct SliceCache {
     clock: AtomicU64,
     inflight: Mutex<HashMap<u32, Arc<Flight>>>,
     evicting: Mutex<()>,
-    stripes: Box<[Stripe]>,
+    /// Striped by thread so that counting writes only the counting thread's cache line. Hits are
+    /// lookups minus misses and waits, which the slow path counts.
+    lookups: StripedCounter,
     misses: AtomicU64,
     waits: AtomicU64,
     evictions: AtomicU64,
@@ -156,14 +149,6 @@ pub struct SliceCache {
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     // No invariant spans these locks, so a panic while holding one leaves the data consistent.
     m.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-fn stripe_index() -> usize {
-    static NEXT: AtomicUsize = AtomicUsize::new(0);
-    thread_local! {
-        static STRIPE: usize = NEXT.fetch_add(1, Ordering::Relaxed) % STRIPES;
-    }
-    STRIPE.with(|s| *s)
 }
 
 impl SliceCache {
@@ -200,7 +185,7 @@ impl SliceCache {
             clock: AtomicU64::new(0),
             inflight: Mutex::new(HashMap::new()),
             evicting: Mutex::new(()),
-            stripes: (0..STRIPES).map(|_| Stripe::default()).collect(),
+            lookups: StripedCounter::default(),
             misses: AtomicU64::new(0),
             waits: AtomicU64::new(0),
             evictions: AtomicU64::new(0),
@@ -250,9 +235,7 @@ impl SliceCache {
     /// Adds `lookups` requests to the statistics (misses and waits are counted where they happen).
     #[inline]
     pub(crate) fn count(&self, lookups: u64) {
-        self.stripes[stripe_index()]
-            .lookups
-            .fetch_add(lookups, Ordering::Relaxed);
+        self.lookups.add(lookups);
     }
 
     /// Starts loading, into the CPU caches, the header and the given taps' texels of the slice
@@ -476,9 +459,7 @@ impl SliceCache {
 
     /// Resets the counters (not the contents); the peak restarts from the current residency.
     pub fn reset_stats(&self) {
-        for s in self.stripes.iter() {
-            s.lookups.store(0, Ordering::Relaxed);
-        }
+        self.lookups.reset();
         for a in [
             &self.misses,
             &self.waits,
@@ -496,11 +477,7 @@ impl SliceCache {
     pub fn stats(&self) -> CacheStats {
         let misses = self.misses.load(Ordering::Relaxed);
         let waits = self.waits.load(Ordering::Relaxed);
-        let counted: u64 = self
-            .stripes
-            .iter()
-            .map(|st| st.lookups.load(Ordering::Relaxed))
-            .sum();
+        let counted = self.lookups.sum();
         // A snapshot taken while other threads look up may read a miss before its lookup is counted.
         let lookups = counted.max(misses + waits);
         CacheStats {

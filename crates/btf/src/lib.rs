@@ -31,6 +31,7 @@ pub mod info;
 pub mod manifest;
 pub mod material;
 pub mod slice;
+pub mod striped;
 pub mod synth;
 mod ubo2003;
 
@@ -44,5 +45,6 @@ pub use imageio::FileKind;
 pub use info::{DatasetInfo, describe};
 pub use material::{Btf, BtfOptions, SliceSet};
 pub use slice::{Encoding, SampleKind, Slice, SliceData};
+pub use striped::StripedCounter;
 pub use synth::{DirectionSpec, SynthMaterial, SynthOptions, SynthReport, synthesize};
 pub use ubo2003::parse_name;

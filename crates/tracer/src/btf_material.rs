@@ -12,8 +12,7 @@
 
 use crate::bsdf::{BsdfSample, Bxdf, luminance};
 use crate::distribution::Distribution2D;
-use crate::striped::StripedCounter;
-use btf::{Btf, Slice, Weights3};
+use btf::{Btf, Slice, StripedCounter, Weights3};
 use glam::{Vec2, Vec3};
 use roller::TileSet;
 use std::cell::Cell;
@@ -302,6 +301,23 @@ impl BtfMaterial {
         self.at(uv, wo).eval(wo, wi)
     }
 
+    /// Calls `f` with the (light, view, weight) triples an evaluation reads, out of the combined
+    /// `pairs` of ω_i: all of them (exact filter) or the one the vertex's random bits draw
+    /// (stochastic). Evaluation and prefetch both go through here, so they read the same slices.
+    #[inline]
+    fn with_read_set<R>(
+        &self,
+        pairs: &[(u32, u32, f32)],
+        seed: u32,
+        wi: Vec3,
+        f: impl FnOnce(&[(u32, u32, f32)]) -> R,
+    ) -> R {
+        match self.filter {
+            BtfFilter::Exact => f(pairs),
+            BtfFilter::Stochastic => f(&[pick_pair(pairs, filter_random(seed, wi))]),
+        }
+    }
+
     fn eval_full(&self, at: &BtfBsdf<'_>, wi: Vec3, views: &Weights3) -> Vec3 {
         let (seed, bounced) = (at.seed, at.bounced);
         let Some(lights) = at.light_weights(wi) else {
@@ -323,22 +339,16 @@ impl BtfMaterial {
         let start = calls
             .is_multiple_of(TIMING_STRIDE)
             .then(std::time::Instant::now);
-        let picked;
-        let pairs = match self.filter {
-            BtfFilter::Exact => &pairs[..n],
-            BtfFilter::Stochastic => {
-                picked = [pick_pair(&pairs[..n], filter_random(seed, wi))];
-                &picked[..]
+        let value = self.with_read_set(&pairs[..n], seed, wi, |pairs| {
+            let guard = btf::pin();
+            match self.btf.slices(&guard, pairs) {
+                Ok(set) => set.taps(&at.taps.0, &at.taps.1),
+                Err(e) => {
+                    self.record_error(e.to_string());
+                    Vec3::ZERO
+                }
             }
-        };
-        let guard = btf::pin();
-        let value = match self.btf.slices(&guard, pairs) {
-            Ok(set) => set.taps(&at.taps.0, &at.taps.1),
-            Err(e) => {
-                self.record_error(e.to_string());
-                Vec3::ZERO
-            }
-        };
+        });
         if let Some(start) = start {
             self.eval_nanos_sampled
                 .add(start.elapsed().as_nanos() as u64);
@@ -494,13 +504,10 @@ impl BtfBsdf<'_> {
             return;
         };
         let (pairs, n) = btf::combine(&lights, &views);
-        match self.material.filter {
-            BtfFilter::Exact => self.material.btf.prefetch(&pairs[..n], &self.taps.0),
-            BtfFilter::Stochastic => self.material.btf.prefetch(
-                &[pick_pair(&pairs[..n], filter_random(self.seed, wi))],
-                &self.taps.0,
-            ),
-        }
+        let m = self.material;
+        m.with_read_set(&pairs[..n], self.seed, wi, |pairs| {
+            m.btf.prefetch(pairs, &self.taps.0)
+        });
     }
 
     /// Draws local ω_i with its density, without evaluating: [`Bxdf::sample`] minus the value.

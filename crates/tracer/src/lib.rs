@@ -33,7 +33,6 @@ pub mod render;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
-pub mod striped;
 pub mod texture;
 
 pub use error::TracerError;

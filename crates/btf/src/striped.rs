@@ -1,8 +1,9 @@
 //! A statistics counter that every render thread bumps without sharing a cache line: one
 //! atomic per stripe, stripes assigned to threads round robin, summed when read.
 //!
-//! A single shared atomic bumped once per BTF evaluation made the two cores of a render trade
-//! that line back and forth on every call; reads happen once per render, so they can pay.
+//! A single shared atomic bumped once per lookup or evaluation makes the cores of a render trade
+//! that line back and forth on every call; reads happen once per render, so they can pay. The
+//! slice cache counts its lookups with it, and the tracer its BTF evaluations.
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
@@ -43,6 +44,13 @@ impl StripedCounter {
             .map(|s| s.0.load(Ordering::Relaxed))
             .sum()
     }
+
+    /// Sets every stripe to zero.
+    pub fn reset(&self) {
+        for s in &self.stripes {
+            s.0.store(0, Ordering::Relaxed);
+        }
+    }
 }
 
 impl std::fmt::Debug for StripedCounter {
@@ -69,5 +77,7 @@ mod tests {
             }
         });
         assert_eq!(c.sum(), 1000 * (0..20).sum::<u64>());
+        c.reset();
+        assert_eq!(c.sum(), 0);
     }
 }
