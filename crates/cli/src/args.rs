@@ -31,6 +31,9 @@ pub enum Command {
     Roll(crate::roll::RollArgs),
     /// Measure a procedural material with a virtual gonioreflectometer (writes a UBO2003 folder).
     Synth(crate::synth::SynthArgs),
+    /// Join parts rendered with --crop/--tile into the full image (checks that they belong
+    /// together and cover it exactly once).
+    Merge(crate::merge::MergeArgs),
 }
 
 /// Parses a byte count with an optional K/M/G suffix (powers of 1024), e.g. `512M`.
@@ -207,6 +210,17 @@ pub struct RenderArgs {
     /// Sample every pixel at its centre (no jitter): for exactness tests and AOVs.
     #[arg(long = "no-pixel-jitter")]
     pub no_pixel_jitter: bool,
+    /// Render only the pixels X0..X1 × Y0..Y1 (X1, Y1 exclusive) of the full image, with the
+    /// samples a full render gives them; `btf-trace merge` joins such parts.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = tracer::part::Crop::parse, conflicts_with = "tile")]
+    pub crop: Option<tracer::part::Crop>,
+    /// Render band I of N equal bands of rows (1-based): the N tiles cover the image exactly once.
+    #[arg(long, value_name = "I/N", value_parser = tracer::part::parse_tile)]
+    pub tile: Option<(u32, u32)>,
+    /// Do nothing when -o already holds this complete render (same scene, settings, frame and
+    /// crop): re-run farm tasks finish only what is missing.
+    #[arg(long = "skip-complete")]
+    pub skip_complete: bool,
 }
 
 #[cfg(test)]
@@ -290,6 +304,23 @@ mod tests {
                 .command
                 .is_some()
         );
+    }
+
+    #[test]
+    fn split_flags() {
+        let c = Cli::try_parse_from(["btf-trace", "s.gltf", "--crop", "1,2,30,40"]).unwrap();
+        assert_eq!(c.render.crop.map(|c| (c.x0, c.y1)), Some((1, 40)));
+        let c = Cli::try_parse_from(["btf-trace", "s.gltf", "--tile", "2/7", "--skip-complete"])
+            .unwrap();
+        assert_eq!(c.render.tile, Some((2, 7)));
+        assert!(c.render.skip_complete);
+        assert!(
+            Cli::try_parse_from(["btf-trace", "s.gltf", "--tile", "1/2", "--crop", "0,0,1,1"])
+                .is_err()
+        );
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--tile", "3/2"]).is_err());
+        let c = Cli::try_parse_from(["btf-trace", "merge", "a.exr", "b.exr", "-o", "f.exr"]);
+        assert!(c.unwrap().command.is_some());
     }
 
     #[test]

@@ -1,14 +1,16 @@
 //! `btf-trace`: render glTF 2.0 scenes with measured BTF materials.
 //!
 //! `btf-trace SCENE [options]` renders (see `args.rs` for the options); other verbs are
-//! subcommands (`info`, `roll`, `synth` — added in their own files). Errors print one `error:` line
+//! subcommands (`info`, `roll`, `synth`, `merge` — added in their own files). Errors print one `error:` line
 //! and exit with status 2.
 
 mod args;
 mod info;
 mod memory;
+mod merge;
 mod render;
 mod roll;
+mod split;
 mod synth;
 
 use clap::Parser;
@@ -21,6 +23,7 @@ fn main() -> ExitCode {
             args::Command::Info(a) => info::run(&a),
             args::Command::Roll(a) => roll::run(&a),
             args::Command::Synth(a) => synth::run(&a),
+            args::Command::Merge(a) => merge::run(&a),
         },
         None => render::run(cli.render),
     };

@@ -15,7 +15,7 @@ use tracer::btf_assign::{BtfSettings, assign_btfs};
 use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
-use tracer::image_io::{OutputFormat, read_exr_rgb, write_image};
+use tracer::image_io::{OutputFormat, read_exr_rgb, write_image, write_image_part};
 use tracer::render::select_camera;
 use tracer::{CameraSelect, RenderSettings, Scene};
 
@@ -146,9 +146,35 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
 
+    let crop = crate::split::resolve_crop(&args, args.width, height)?;
+    // EXR files record what they are, so that parts can be merged and finished ones skipped.
+    let info = if OutputFormat::from_path(&args.output)? == OutputFormat::Exr {
+        Some(crate::split::part_info(
+            &args, scene_path, height, crop, None,
+        )?)
+    } else {
+        None
+    };
+    if args.skip_complete {
+        match &info {
+            Some(i) if crate::split::already_complete(&args.output, i) => {
+                println!(
+                    "{}: already complete (crop {}), skipped",
+                    args.output.display(),
+                    crop
+                );
+                return Ok(());
+            }
+            Some(_) => {}
+            None => bail!(
+                "--skip-complete needs an .exr output (PNG files record nothing to compare)"
+            ),
+        }
+    }
+
     // The memory guard: the film and the BTF caches are the parts that scale with the options.
     let estimate = MemoryEstimate {
-        film: MemoryEstimate::film_bytes(args.width, height),
+        film: MemoryEstimate::film_bytes(crop.width(), crop.height()),
         btf_caches: if args.btf.is_empty() && scene.btf_hints.is_empty() {
             0
         } else {
@@ -257,6 +283,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         tile_size: 16,
         pixel_jitter: !args.no_pixel_jitter,
         cancel: Some(cancel.clone()),
+        crop: Some(crop),
     };
 
     if let Some(aov) = args.aov {
@@ -310,7 +337,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
             bail!("{e} (while rendering; nothing was written)");
         }
     }
-    write_image(&rendered.film, &args.output)
+    let info = info.map(|i| tracer::part::PartInfo {
+        complete: !rendered.interrupted,
+        ..i
+    });
+    write_image_part(&rendered.film, &args.output, info.as_ref())
         .with_context(|| format!("rendered, but could not save {}", args.output.display()))?;
     let s = &rendered.stats;
     let secs = s.render_time.as_secs_f64().max(1e-9);
@@ -334,8 +365,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
             t.as_secs_f64(),
         );
     }
+    let part = if crop == tracer::part::Crop::full(settings.width, settings.height) {
+        String::new()
+    } else {
+        format!(" (crop {crop})")
+    };
     println!(
-        "{}: {}x{} at {} spp in {:.2} s (+{:.2} s setup, {} threads): {:.2} M samples/s, {:.2} M rays/s, camera {}",
+        "{}: {}x{}{part} at {} spp in {:.2} s (+{:.2} s setup, {} threads): {:.2} M samples/s, {:.2} M rays/s, camera {}",
         args.output.display(),
         settings.width,
         settings.height,

@@ -4,6 +4,7 @@
 
 use crate::error::{Result, TracerError};
 use crate::film::Film;
+use crate::part::PartInfo;
 use crate::texture::linear_to_srgb;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
@@ -46,6 +47,24 @@ fn temp_path(path: &Path, tag: &str) -> PathBuf {
 
 /// Writes `film` to `path` in the format its extension names, atomically.
 pub fn write_image(film: &Film, path: &Path) -> Result<()> {
+    write_image_part(film, path, None)
+}
+
+/// Writes `film` to `path` like [`write_image`]; an EXR file also records `info` in its header
+/// and places the pixels at `info.crop` (the data window) of the full image (the display
+/// window), as OpenEXR does for crops. PNG files carry no record.
+pub fn write_image_part(film: &Film, path: &Path, info: Option<&PartInfo>) -> Result<()> {
+    if let Some(i) = info
+        && (i.crop.width(), i.crop.height()) != (film.width, film.height)
+    {
+        return Err(TracerError::Output {
+            path: path.to_path_buf(),
+            message: format!(
+                "internal: a {}x{} film cannot be the crop {}",
+                film.width, film.height, i.crop
+            ),
+        });
+    }
     let format = OutputFormat::from_path(path)?;
     let tmp = temp_path(
         path,
@@ -56,7 +75,7 @@ pub fn write_image(film: &Film, path: &Path) -> Result<()> {
         },
     );
     let result = match format {
-        OutputFormat::Exr => write_exr_to(film, &tmp),
+        OutputFormat::Exr => write_exr_to(film, &tmp, info),
         OutputFormat::Png => write_png_to(film, &tmp),
     };
     let result = result.and_then(|()| {
@@ -77,7 +96,7 @@ pub fn write_image(film: &Film, path: &Path) -> Result<()> {
     })
 }
 
-fn write_exr_to(film: &Film, tmp: &Path) -> Result<()> {
+fn write_exr_to(film: &Film, tmp: &Path, info: Option<&PartInfo>) -> Result<()> {
     use exr::prelude::*;
     let w = film.width as usize;
     let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
@@ -91,7 +110,21 @@ fn write_exr_to(film: &Film, tmp: &Path) -> Result<()> {
         line_order: LineOrder::Increasing,
         ..Encoding::FAST_LOSSLESS
     };
-    Image::from_encoded_channels((w, film.height as usize), encoding, channels)
+    let size = (w, film.height as usize);
+    let mut attributes = LayerAttributes::default();
+    let mut display = IntegerBounds::from_dimensions(size);
+    if let Some(i) = info {
+        attributes.layer_position = Vec2(i.crop.x0 as i32, i.crop.y0 as i32);
+        display = IntegerBounds::from_dimensions((i.full.0 as usize, i.full.1 as usize));
+        attributes.other.insert(
+            Text::from(PartInfo::ATTRIBUTE),
+            AttributeValue::Text(Text::from_bytes_unchecked(
+                i.to_text().into_bytes().into(),
+            )),
+        );
+    }
+    let layer = Layer::new(size, attributes, encoding, channels);
+    Image::new(ImageAttributes::new(display), layer)
         .write()
         .to_file(tmp)
         .map_err(|e| TracerError::Output {
@@ -146,6 +179,68 @@ pub fn read_exr_rgb(path: &Path) -> Result<(usize, usize, Vec<Vec3>)> {
     Ok((w, h, px))
 }
 
+/// An EXR file's pixels with the record [`write_image_part`] stored: the film holds the data
+/// window (the crop). Truncated or damaged files, and EXR files without a record, are errors.
+pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
+    use exr::prelude::*;
+    let bad = |message: String| TracerError::Image {
+        path: path.to_path_buf(),
+        message,
+    };
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| {
+                let (w, h) = (res.width(), res.height());
+                (w, Film::new(w as u32, h as u32))
+            },
+            |(w, film), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                film.pixels[pos.y() * *w + pos.x()] = Vec3::new(r, g, b)
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .pedantic()
+        .from_file(path)
+        .map_err(|e| bad(format!("{e} (the file is damaged or truncated: render the part again)")))?;
+    let layer = &img.layer_data;
+    let record = layer
+        .attributes
+        .other
+        .get(&Text::from(PartInfo::ATTRIBUTE))
+        .ok_or_else(|| {
+            bad(format!(
+                "no {} record in the header: not a part written by btf-trace (render parts with --crop or --tile to an .exr file)",
+                PartInfo::ATTRIBUTE
+            ))
+        })?;
+    let AttributeValue::Text(text) = record else {
+        return Err(bad(format!("the {} attribute is not text", PartInfo::ATTRIBUTE)));
+    };
+    let text = String::from_utf8_lossy(text.bytes());
+    let info = PartInfo::from_text(&text).map_err(|e| bad(e.to_string()))?;
+    let pos = layer.attributes.layer_position;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let display = img.attributes.display_window;
+    if (pos.x(), pos.y()) != (info.crop.x0 as i32, info.crop.y0 as i32)
+        || (w, h) != (info.crop.width() as usize, info.crop.height() as usize)
+        || (display.position.x(), display.position.y()) != (0, 0)
+        || (display.size.width(), display.size.height()) != (info.full.0 as usize, info.full.1 as usize)
+    {
+        return Err(bad(format!(
+            "the data window ({},{} size {w}x{h}) or display window disagrees with the record (crop {}, full {}x{})",
+            pos.x(),
+            pos.y(),
+            info.crop,
+            info.full.0,
+            info.full.1
+        )));
+    }
+    let film = layer.channel_data.pixels.1.clone();
+    Ok((info, film))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -169,6 +264,53 @@ mod tests {
             assert!(std::fs::read(&path).unwrap() == want, "write {k} differs");
         }
         assert_eq!(read_exr_rgb(&first).unwrap().2, film.pixels);
+    }
+
+    /// A part keeps its record, its place in the full image and its pixels; a truncated copy and
+    /// a plain EXR without a record are refused by name.
+    #[test]
+    fn parts_round_trip_and_damage_is_refused() {
+        use crate::part::{Crop, PartInfo};
+        let dir = tempfile::tempdir().unwrap();
+        let crop = Crop::parse("3,5,40,9").unwrap();
+        let mut film = Film::new(crop.width(), crop.height());
+        let mut rng = crate::sampler::Sampler::new(3, 0, 0);
+        for p in film.pixels.iter_mut() {
+            *p = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+        }
+        let info = PartInfo {
+            scene_hash: "ab".repeat(32),
+            settings: "spp=3 café".into(),
+            frame: Some(12),
+            full: (41, 10),
+            crop,
+            complete: true,
+        };
+        let path = dir.path().join("p.exr");
+        write_image_part(&film, &path, Some(&info)).unwrap();
+        let (back, px) = read_exr_part(&path).unwrap();
+        assert_eq!(back, info);
+        assert_eq!(px, film);
+        let bytes = std::fs::read(&path).unwrap();
+        for cut in [bytes.len() - 1, bytes.len() / 2, 40] {
+            let t = dir.path().join(format!("t{cut}.exr"));
+            std::fs::write(&t, &bytes[..cut]).unwrap();
+            let err = read_exr_part(&t).unwrap_err().to_string();
+            assert!(err.contains(&format!("t{cut}.exr")), "{err}");
+        }
+        let plain = dir.path().join("plain.exr");
+        write_image(&film, &plain).unwrap();
+        assert!(
+            read_exr_part(&plain)
+                .unwrap_err()
+                .to_string()
+                .contains("btfTrace")
+        );
+        let wrong = PartInfo {
+            crop: Crop::full(41, 10),
+            ..info
+        };
+        assert!(write_image_part(&film, &path, Some(&wrong)).is_err());
     }
 
     #[test]

@@ -29,6 +29,7 @@ pub mod light;
 pub mod loader;
 pub mod material;
 pub mod microfacet;
+pub mod part;
 pub mod render;
 pub mod sampler;
 pub mod sampling;

@@ -7,6 +7,7 @@ use crate::error::{Result, TracerError};
 use crate::film::Film;
 use crate::integrator::{Integrator, RayCounters};
 use crate::light::AreaLights;
+use crate::part::Crop;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
@@ -69,6 +70,9 @@ pub struct RenderSettings {
     /// Set from another thread (a signal handler) to stop early: the samples taken so far are
     /// kept, each pixel divided by its own count, and [`Rendered::interrupted`] is set.
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Render only this rectangle of the `width × height` image (`None`: all of it). Its pixels
+    /// get exactly the samples of a full render; the film then holds just the rectangle.
+    pub crop: Option<Crop>,
 }
 
 impl Default for RenderSettings {
@@ -85,6 +89,7 @@ impl Default for RenderSettings {
             tile_size: 16,
             pixel_jitter: true,
             cancel: None,
+            crop: None,
         }
     }
 }
@@ -116,7 +121,7 @@ impl RenderStats {
 /// The result of [`render`].
 #[derive(Clone, Debug)]
 pub struct Rendered {
-    /// The image.
+    /// The image (the crop's rectangle when [`RenderSettings::crop`] is set).
     pub film: Film,
     /// Measurements.
     pub stats: RenderStats,
@@ -124,7 +129,7 @@ pub struct Rendered {
     pub camera: CameraDesc,
     /// True when [`RenderSettings::cancel`] stopped the render before all samples were taken.
     pub interrupted: bool,
-    /// Samples taken per pixel (row-major); all equal `spp` unless interrupted.
+    /// Samples taken per pixel of the film (row-major); all equal `spp` unless interrupted.
     pub sample_counts: Vec<u32>,
 }
 
@@ -212,6 +217,11 @@ pub fn render(
     if settings.spp == 0 {
         return Err(TracerError::Settings("--spp must be at least 1".into()));
     }
+    let crop = settings
+        .crop
+        .unwrap_or(Crop::full(settings.width, settings.height));
+    crop.check_inside(settings.width, settings.height)
+        .map_err(TracerError::Settings)?;
     let desc = select_camera(
         scene,
         &settings.camera,
@@ -238,10 +248,14 @@ pub fn render(
             max_depth: settings.max_depth,
         };
         let (w, h, ts) = (settings.width, settings.height, settings.tile_size.max(1));
-        let tiles: Vec<(u32, u32)> = (0..h.div_ceil(ts))
-            .flat_map(|ty| (0..w.div_ceil(ts)).map(move |tx| (tx * ts, ty * ts)))
+        // Tiles of the crop; samples stay keyed by the full-image pixel index.
+        let (cw, ch) = (crop.width(), crop.height());
+        let tiles: Vec<(u32, u32)> = (0..ch.div_ceil(ts))
+            .flat_map(|ty| {
+                (0..cw.div_ceil(ts)).map(move |tx| (crop.x0 + tx * ts, crop.y0 + ty * ts))
+            })
             .collect();
-        let total = w as u64 * h as u64 * settings.spp as u64;
+        let total = crop.area() * settings.spp as u64;
         let done = AtomicU64::new(0);
         let cancelled = || {
             settings
@@ -249,7 +263,7 @@ pub fn render(
                 .as_ref()
                 .is_some_and(|c| c.load(Ordering::Relaxed))
         };
-        let npix = w as usize * h as usize;
+        let npix = crop.area() as usize;
         let mut sums = vec![Vec3::ZERO; npix];
         let mut counts = vec![0u32; npix];
         let mut stats = RenderStats {
@@ -267,8 +281,8 @@ pub fn render(
             let results: Vec<TileResult> = tiles
                 .par_iter()
                 .map(|&(x0, y0)| {
-                    let x1 = (x0 + ts).min(w);
-                    let y1 = (y0 + ts).min(h);
+                    let x1 = (x0 + ts).min(crop.x1);
+                    let y1 = (y0 + ts).min(crop.y1);
                     let mut counters = RayCounters::default();
                     let mut px = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
                     let mut taken = 0u64;
@@ -308,7 +322,7 @@ pub fn render(
                 let mut it = px.into_iter();
                 for y in y0..y1 {
                     for x in x0..x1 {
-                        let i = y as usize * w as usize + x as usize;
+                        let i = (y - crop.y0) as usize * cw as usize + (x - crop.x0) as usize;
                         if let Some((v, n)) = it.next() {
                             sums[i] += v;
                             counts[i] += n;
@@ -325,7 +339,7 @@ pub fn render(
         }
         stats.render_time = t1.elapsed();
         stats.samples = counts.iter().map(|&c| c as u64).sum();
-        let mut film = Film::new(w, h);
+        let mut film = Film::new(cw, ch);
         for (i, (v, &n)) in sums.iter().zip(&counts).enumerate() {
             if n > 0 {
                 film.pixels[i] = *v / n as f32;
