@@ -129,7 +129,8 @@ pub fn run(args: &MergeArgs) -> Result<()> {
         film.width,
         film.height,
         args.parts.len(),
-        info.frame.map_or(String::new(), |f| format!(" (frame {f})"))
+        info.frame
+            .map_or(String::new(), |f| format!(" (frame {f})"))
     );
     Ok(())
 }

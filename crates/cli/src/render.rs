@@ -166,9 +166,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 return Ok(());
             }
             Some(_) => {}
-            None => bail!(
-                "--skip-complete needs an .exr output (PNG files record nothing to compare)"
-            ),
+            None => {
+                bail!("--skip-complete needs an .exr output (PNG files record nothing to compare)")
+            }
         }
     }
 

@@ -18,7 +18,16 @@ fn render(w: u32, h: u32, extra: &[&str], out: &Path) -> String {
     let o = bin()
         .arg(cornell())
         .args(["--width", &w.to_string(), "--height", &h.to_string()])
-        .args(["--spp", "2", "--max-depth", "3", "--threads", "2", "--seed", "5"])
+        .args([
+            "--spp",
+            "2",
+            "--max-depth",
+            "3",
+            "--threads",
+            "2",
+            "--seed",
+            "5",
+        ])
         .args(extra)
         .arg("-o")
         .arg(out)
@@ -130,7 +139,16 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
     // Foreign: another seed (settings), another size, another scene.
     let o = bin()
         .arg(cornell())
-        .args(["--width", "15", "--height", "13", "--spp", "2", "--max-depth", "3"])
+        .args([
+            "--width",
+            "15",
+            "--height",
+            "13",
+            "--spp",
+            "2",
+            "--max-depth",
+            "3",
+        ])
         .args(["--seed", "6", "--crop", "4,5,15,13", "-o"])
         .arg(d("seed6.exr"))
         .output()
@@ -161,7 +179,16 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
     }
     let o = bin()
         .arg(&other_scene)
-        .args(["--width", "15", "--height", "13", "--spp", "2", "--max-depth", "3"])
+        .args([
+            "--width",
+            "15",
+            "--height",
+            "13",
+            "--spp",
+            "2",
+            "--max-depth",
+            "3",
+        ])
         .args(["--seed", "5", "--crop", "4,5,15,13", "-o"])
         .arg(d("scene2.exr"))
         .output()

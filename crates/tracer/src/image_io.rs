@@ -118,9 +118,7 @@ fn write_exr_to(film: &Film, tmp: &Path, info: Option<&PartInfo>) -> Result<()> 
         display = IntegerBounds::from_dimensions((i.full.0 as usize, i.full.1 as usize));
         attributes.other.insert(
             Text::from(PartInfo::ATTRIBUTE),
-            AttributeValue::Text(Text::from_bytes_unchecked(
-                i.to_text().into_bytes().into(),
-            )),
+            AttributeValue::Text(Text::from_bytes_unchecked(i.to_text().into_bytes().into())),
         );
     }
     let layer = Layer::new(size, attributes, encoding, channels);
@@ -203,7 +201,11 @@ pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
         .all_attributes()
         .pedantic()
         .from_file(path)
-        .map_err(|e| bad(format!("{e} (the file is damaged or truncated: render the part again)")))?;
+        .map_err(|e| {
+            bad(format!(
+                "{e} (the file is damaged or truncated: render the part again)"
+            ))
+        })?;
     let layer = &img.layer_data;
     let record = layer
         .attributes
@@ -216,7 +218,10 @@ pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
             ))
         })?;
     let AttributeValue::Text(text) = record else {
-        return Err(bad(format!("the {} attribute is not text", PartInfo::ATTRIBUTE)));
+        return Err(bad(format!(
+            "the {} attribute is not text",
+            PartInfo::ATTRIBUTE
+        )));
     };
     let text = String::from_utf8_lossy(text.bytes());
     let info = PartInfo::from_text(&text).map_err(|e| bad(e.to_string()))?;
@@ -226,7 +231,8 @@ pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
     if (pos.x(), pos.y()) != (info.crop.x0 as i32, info.crop.y0 as i32)
         || (w, h) != (info.crop.width() as usize, info.crop.height() as usize)
         || (display.position.x(), display.position.y()) != (0, 0)
-        || (display.size.width(), display.size.height()) != (info.full.0 as usize, info.full.1 as usize)
+        || (display.size.width(), display.size.height())
+            != (info.full.0 as usize, info.full.1 as usize)
     {
         return Err(bad(format!(
             "the data window ({},{} size {w}x{h}) or display window disagrees with the record (crop {}, full {}x{})",

@@ -201,12 +201,19 @@ impl PartInfo {
             .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
             .ok_or_else(|| err(format!("the part record's full size '{full_s}' is not WxH")))?;
         let crop_s = get("crop")?;
-        let crop = Crop::parse(&crop_s)
-            .map_err(|_| err(format!("the part record's crop '{crop_s}' is not X0,Y0,X1,Y1")))?;
+        let crop = Crop::parse(&crop_s).map_err(|_| {
+            err(format!(
+                "the part record's crop '{crop_s}' is not X0,Y0,X1,Y1"
+            ))
+        })?;
         let complete = match get("complete")?.as_str() {
             "yes" => true,
             "no" => false,
-            c => return Err(err(format!("the part record's complete '{c}' is not yes/no"))),
+            c => {
+                return Err(err(format!(
+                    "the part record's complete '{c}' is not yes/no"
+                )));
+            }
         };
         Ok(PartInfo {
             scene_hash,
@@ -353,7 +360,12 @@ mod tests {
         assert!(Crop::parse("1,2,3").is_err());
         assert!(Crop::parse("a,b,c,d").is_err());
         assert!(Crop::parse("-1,0,3,3").is_err());
-        assert!(Crop::parse("0,0,10,10").unwrap().check_inside(10, 10).is_ok());
+        assert!(
+            Crop::parse("0,0,10,10")
+                .unwrap()
+                .check_inside(10, 10)
+                .is_ok()
+        );
         assert!(
             Crop::parse("0,0,11,10")
                 .unwrap()
