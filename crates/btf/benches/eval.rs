@@ -14,7 +14,7 @@ fn bench(c: &mut Criterion) {
     for q in trace.iter().chain(&sweep) {
         b.eval(q.x, q.y, q.wi, q.wo).unwrap();
     }
-    b.cache().reset_stats();
+    b.cache().unwrap().reset_stats();
     let n = if quick() { 1000 } else { 2_000_000 };
     println!(
         "\nwarm-cache eval, one thread ({} texels, {} slices resident):",

@@ -1,4 +1,5 @@
-//! Dataset readers behind one trait, so that a compressed UBO2014 reader can be added later.
+//! Dataset readers behind one trait: folders of slices (UBO2003 layout or `btf.json`) and Bonn
+//! binary `.btf` files (UBO2014).
 
 use crate::BtfError;
 use crate::convention::AzimuthConvention;
@@ -60,7 +61,8 @@ pub trait SliceSource: Send + Sync {
     }
 }
 
-/// Opens the dataset at `dir` (a folder with `btf.json`, or a UBO2003 folder of images).
+/// Opens the dataset at `dir` (a folder with `btf.json`, a UBO2003 folder of images, or a Bonn
+/// `.btf` file).
 pub fn open(dir: &Path) -> Result<Box<dyn SliceSource>, BtfError> {
     open_with(dir, None)
 }
@@ -68,9 +70,13 @@ pub fn open(dir: &Path) -> Result<Box<dyn SliceSource>, BtfError> {
 /// [`open`], overriding the channel encoding of integer images.
 pub fn open_with(dir: &Path, encoding: Option<Encoding>) -> Result<Box<dyn SliceSource>, BtfError> {
     let meta = std::fs::metadata(dir).map_err(|e| BtfError::io(dir, &e))?;
+    if meta.is_file() {
+        return Ok(Box::new(crate::ubo2014::Ubo2014File::open(dir)?));
+    }
     if !meta.is_dir() {
         return Err(BtfError::Options(format!(
-            "{}: a BTF dataset is a folder of slice images (UBO2003 layout) or a folder with btf.json",
+            "{}: a BTF dataset is a folder of slice images (UBO2003 layout), a folder with btf.json, \
+             or a Bonn .btf file",
             dir.display()
         )));
     }

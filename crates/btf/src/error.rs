@@ -79,6 +79,14 @@ pub enum BtfError {
         /// The decoder's message.
         message: String,
     },
+    /// A binary `.btf` file is malformed, truncated, or in a format btf-trace does not read.
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, and where.
+        message: String,
+    },
     /// The `btf.json` manifest is malformed or inconsistent.
     #[error("{path}: invalid manifest: {message}")]
     Manifest {

@@ -1,12 +1,18 @@
 //! [`Btf`]: a dataset with its direction interpolators and slice cache, evaluated at a source texel and
 //! two directions (DESIGN.md §5): 3 light × 3 view slices, weight w_light·w_view, bilinear in space.
+//!
+//! Two representations sit behind it: decoded slices through the memory-bounded [`SliceCache`]
+//! (folders), and resident factors evaluated without expanding a slice ([`Factors`], Bonn
+//! `.btf` files). Callers ask [`Btf::eval_taps`] and do not care which.
 
 use crate::BtfError;
 use crate::cache::{CacheStats, Guard, SliceCache, pin};
 use crate::convention::DatasetMap;
 use crate::dataset::{self, SliceSource};
 use crate::directions::{DirectionInterpolator, Interpolation, Weights3, combine};
+use crate::factored::Factors;
 use crate::slice::{Encoding, Slice};
+use crate::ubo2014::Ubo2014File;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::path::Path;
@@ -55,13 +61,43 @@ fn flat_indices(texels: &[(u32, u32); 4], w: u32, h: u32) -> [usize; 4] {
     })
 }
 
+/// The four integer texels around continuous source coordinates (texel i's centre at i + 0.5)
+/// and their bilinear weights, wrapped into a `w` × `h` slice: the taps [`SliceSet::bilinear`]
+/// reads.
+pub fn bilinear_taps(x: f32, y: f32, w: u32, h: u32) -> ([(u32, u32); 4], [f32; 4]) {
+    let (fx, fy) = (x - 0.5, y - 0.5);
+    let (x0f, y0f) = (fx.floor(), fy.floor());
+    let (tx, ty) = (fx - x0f, fy - y0f);
+    let x0 = (x0f as i64).rem_euclid(w as i64) as u32;
+    let y0 = (y0f as i64).rem_euclid(h as i64) as u32;
+    let x1 = if x0 + 1 == w { 0 } else { x0 + 1 };
+    let y1 = if y0 + 1 == h { 0 } else { y0 + 1 };
+    (
+        [(x0, y0), (x1, y0), (x0, y1), (x1, y1)],
+        [
+            (1.0 - tx) * (1.0 - ty),
+            tx * (1.0 - ty),
+            (1.0 - tx) * ty,
+            tx * ty,
+        ],
+    )
+}
+
 /// Up to nine (light, view, weight) triples; the count says how many are in use.
 pub type Pairs9 = [(u32, u32, f32); 9];
+
+/// Where evaluations read the data from.
+enum Store {
+    /// Decoded slices, through the cache.
+    Slices(SliceCache),
+    /// Resident factors.
+    Factors(Arc<Factors>),
+}
 
 /// A measured BTF material.
 pub struct Btf {
     source: Arc<dyn SliceSource>,
-    cache: SliceCache,
+    store: Store,
     light: DirectionInterpolator,
     view: DirectionInterpolator,
     map: DatasetMap,
@@ -177,25 +213,40 @@ impl SliceSet<'_> {
 
 impl Btf {
     /// Opens the dataset at `dir` (see [`dataset::open`]).
+    /// A file is read as a Bonn `.btf` ([`Ubo2014File`]): its factors stay resident and
+    /// `cache_budget` does not apply.
     pub fn open(dir: &Path, opts: BtfOptions) -> Result<Btf, BtfError> {
+        if std::fs::metadata(dir).is_ok_and(|m| m.is_file()) {
+            return Ok(Btf::from_factored(Arc::new(Ubo2014File::open(dir)?), opts));
+        }
         let src = dataset::open_with(dir, opts.encoding_override)?;
         Btf::from_source(Arc::from(src), opts)
     }
 
-    /// A BTF over any slice source.
+    /// A BTF over a factored file: evaluated from its factors, no slice cache.
+    pub fn from_factored(file: Arc<Ubo2014File>, opts: BtfOptions) -> Btf {
+        let factors = file.factors().clone();
+        Btf::with_store(file, Store::Factors(factors), opts)
+    }
+
+    /// A BTF over any slice source, through a slice cache of `opts.cache_budget` bytes.
     pub fn from_source(source: Arc<dyn SliceSource>, opts: BtfOptions) -> Result<Btf, BtfError> {
         let cache = SliceCache::new(source.clone(), opts.cache_budget)?;
-        Ok(Btf {
+        Ok(Btf::with_store(source, Store::Slices(cache), opts))
+    }
+
+    fn with_store(source: Arc<dyn SliceSource>, store: Store, opts: BtfOptions) -> Btf {
+        Btf {
             light: DirectionInterpolator::new(source.lights(), opts.interpolation),
             view: DirectionInterpolator::new(source.views(), opts.interpolation),
             map: source.convention().matrix(),
             width: source.width(),
             height: source.height(),
             source,
-            cache,
+            store,
             mean: OnceLock::new(),
             table: OnceLock::new(),
-        })
+        }
     }
 
     /// Slice width in texels.
@@ -213,14 +264,35 @@ impl Btf {
         &self.source
     }
 
-    /// The slice cache.
-    pub fn cache(&self) -> &SliceCache {
-        &self.cache
+    /// The slice cache (`None` for factored data, which need none).
+    pub fn cache(&self) -> Option<&SliceCache> {
+        match &self.store {
+            Store::Slices(c) => Some(c),
+            Store::Factors(_) => None,
+        }
     }
 
-    /// Cache statistics.
+    /// The resident factors of a factored dataset.
+    pub fn factors(&self) -> Option<&Arc<Factors>> {
+        match &self.store {
+            Store::Factors(f) => Some(f),
+            Store::Slices(_) => None,
+        }
+    }
+
+    /// Cache statistics (all zero for factored data).
     pub fn stats(&self) -> CacheStats {
-        self.cache.stats()
+        self.cache().map(SliceCache::stats).unwrap_or_default()
+    }
+
+    /// The slice cache, or an error saying the data are factored.
+    fn slice_cache(&self) -> Result<&SliceCache, BtfError> {
+        self.cache().ok_or_else(|| {
+            BtfError::Options(format!(
+                "{}: factored data have no slices to borrow; evaluate with Btf::eval_taps",
+                self.source.root().display()
+            ))
+        })
     }
 
     /// The (light, view, weight) triples for local directions (texture frame, pointing away from the
@@ -268,6 +340,7 @@ impl Btf {
         guard: &'a Guard,
         pairs: &[(u32, u32, f32)],
     ) -> Result<SliceSet<'a>, BtfError> {
+        let cache = self.slice_cache()?;
         let n = pairs.len().min(9);
         let mut set = SliceSet {
             slices: [None; 9],
@@ -277,9 +350,9 @@ impl Btf {
             width: self.width,
             height: self.height,
         };
-        self.cache.count(n as u64);
+        cache.count(n as u64);
         for (k, &(l, v, w)) in pairs[..n].iter().enumerate() {
-            set.slices[k] = Some(self.cache.fetch(l, v, guard)?);
+            set.slices[k] = Some(cache.fetch(l, v, guard)?);
             set.weights[k] = w;
             set.pairs[k] = (l, v);
         }
@@ -293,9 +366,33 @@ impl Btf {
     /// unaffected; slices not resident are left alone.
     #[inline]
     pub fn prefetch(&self, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4]) {
+        // Resident factors are small and hot: nothing to hide.
+        let Store::Slices(cache) = &self.store else {
+            return;
+        };
         let idx = flat_indices(texels, self.width, self.height);
         for &(l, v, _) in pairs {
-            self.cache.prefetch(l, v, &idx);
+            cache.prefetch(l, v, &idx);
+        }
+    }
+
+    /// Σ_pairs w · Σ_j b[j] · B(pair, texel j): the BTF for weighted (light, view) pairs (from
+    /// [`Btf::weights`] or a subset of them) at four integer source texels with weights `b`
+    /// (bilinear taps, possibly through a tile map; coordinates wrap). Reads slices through the
+    /// cache or blends the factors, whichever the dataset is.
+    #[inline]
+    pub fn eval_taps(
+        &self,
+        pairs: &[(u32, u32, f32)],
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+    ) -> Result<Vec3, BtfError> {
+        match &self.store {
+            Store::Slices(_) => {
+                let guard = pin();
+                Ok(self.slices(&guard, pairs)?.taps(texels, b))
+            }
+            Store::Factors(f) => Ok(f.eval(&pairs[..pairs.len().min(9)], texels, b)),
         }
     }
 
@@ -303,6 +400,13 @@ impl Btf {
     /// the horizon. The value includes cos θ_i (DESIGN.md §3).
     #[inline]
     pub fn eval(&self, x: f32, y: f32, wi_local: Vec3, wo_local: Vec3) -> Result<Vec3, BtfError> {
+        if let Store::Factors(f) = &self.store {
+            let Some((pairs, n)) = self.weights(wi_local, wo_local) else {
+                return Ok(Vec3::ZERO);
+            };
+            let (texels, b) = bilinear_taps(x, y, self.width, self.height);
+            return Ok(f.eval(&pairs[..n], &texels, &b));
+        }
         let guard = pin();
         Ok(match self.prepare(&guard, wi_local, wo_local)? {
             Some(s) => s.bilinear(x, y),
@@ -321,7 +425,10 @@ impl Btf {
     /// The slice nearest to frontal light and view, for `--smooth` (through the cache).
     pub fn smooth_slice(&self) -> Result<Arc<Slice>, BtfError> {
         let (l, v) = self.frontal();
-        self.cache.get(l, v)
+        match &self.store {
+            Store::Slices(cache) => cache.get(l, v),
+            Store::Factors(_) => self.source.decode(l, v).map(Arc::new),
+        }
     }
 
     /// The mean linear RGB of the frontal slice (for `--preview`).

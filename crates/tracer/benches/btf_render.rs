@@ -48,7 +48,7 @@ fn prepare(base: &Scene, settings: &BtfSettings) -> Prepared {
 
 fn render(p: &Prepared, rs: &RenderSettings) -> (Run, Vec<glam::Vec3>) {
     for a in &p.assigned {
-        a.material.btf.cache().reset_stats();
+        a.material.btf.cache().unwrap().reset_stats();
     }
     let t = Instant::now();
     let out = tracer::render(&p.scene, rs, &|_, _| {}).expect("render");

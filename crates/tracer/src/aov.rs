@@ -92,7 +92,11 @@ pub fn render_aov(
                         }
                         Aov::Normal => [si.frame.n * 0.5 + Vec3::splat(0.5); 4],
                         Aov::Albedo => {
-                            let bsdf = slot.material.bsdf(&si, &scene.images);
+                            let bsdf = slot.material.bsdf(
+                                &si,
+                                &scene.images,
+                                &mut crate::bsdf::VertexContext::camera(),
+                            );
                             let a = match (&slot.material, &bsdf.model) {
                                 (Material::Btf(m), _) => m.albedo(si.uv[0]),
                                 (_, crate::bsdf::BsdfModel::Gltf(g)) => g.base_color,

@@ -11,6 +11,7 @@
 use crate::btf_material::BtfBsdf;
 use crate::frame::Frame;
 use crate::microfacet::{Ggx, reflect};
+use crate::sampler::Sampler;
 use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -35,6 +36,55 @@ pub trait Bxdf {
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample>;
     /// The density `sample` draws wi with.
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+    /// Whether an evaluation costs more than a shadow ray, so that light sampling should test
+    /// visibility first and a sampled bounce should be evaluated after its ray is traced.
+    fn is_expensive(&self) -> bool {
+        false
+    }
+    /// Starts loading what evaluating (`wo`, `wi`) will read, so that its memory latency
+    /// overlaps the caller's next step (a hint: never changes a value).
+    #[inline]
+    fn prefetch(&self, wo: Vec3, wi: Vec3) {
+        let _ = (wo, wi);
+    }
+    /// Draws wi with its density, without evaluating: the direction and density
+    /// [`Bxdf::sample`] gives for the same inputs. Expensive models override it to skip the value.
+    fn sample_direction(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
+        self.sample(wo, u, uc).map(|s| (s.wi, s.pdf))
+    }
+}
+
+/// What a material may need to know about the path vertex it shades beyond the surface point:
+/// how many scattering events came before it, and random bits of the path's own stream (drawn
+/// only when a material asks for them, so models that need none leave the stream untouched).
+pub struct VertexContext<'s> {
+    /// Scattering events before this vertex (0: hit by a camera ray).
+    pub depth: u32,
+    sampler: Option<&'s mut Sampler>,
+}
+
+impl<'s> VertexContext<'s> {
+    /// A vertex `depth` scattering events into the path whose stream is `sampler`.
+    pub fn new(depth: u32, sampler: &'s mut Sampler) -> VertexContext<'s> {
+        VertexContext {
+            depth,
+            sampler: Some(sampler),
+        }
+    }
+
+    /// A camera vertex with no random stream (AOVs, previews): random bits are 0.
+    pub fn camera() -> VertexContext<'static> {
+        VertexContext {
+            depth: 0,
+            sampler: None,
+        }
+    }
+
+    /// The next 32 random bits of the path's stream (0 without one).
+    #[inline]
+    pub fn random_bits(&mut self) -> u32 {
+        self.sampler.as_mut().map_or(0, |s| s.next_u32())
+    }
 }
 
 /// glTF 2.0 metallic-roughness BRDF (specification appendix B): a Lambertian base under a GGX
@@ -246,6 +296,28 @@ impl Bxdf for BsdfModel<'_> {
             BsdfModel::Btf(b) => b.pdf(wo, wi),
         }
     }
+    fn is_expensive(&self) -> bool {
+        match self {
+            BsdfModel::Gltf(b) => b.is_expensive(),
+            BsdfModel::Lambert(b) => b.is_expensive(),
+            BsdfModel::Btf(b) => b.is_expensive(),
+        }
+    }
+    #[inline]
+    fn prefetch(&self, wo: Vec3, wi: Vec3) {
+        match self {
+            BsdfModel::Gltf(b) => b.prefetch(wo, wi),
+            BsdfModel::Lambert(b) => b.prefetch(wo, wi),
+            BsdfModel::Btf(b) => b.prefetch(wo, wi),
+        }
+    }
+    fn sample_direction(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
+        match self {
+            BsdfModel::Gltf(b) => b.sample_direction(wo, u, uc),
+            BsdfModel::Lambert(b) => b.sample_direction(wo, u, uc),
+            BsdfModel::Btf(b) => b.sample_direction(wo, u, uc),
+        }
+    }
 }
 
 /// A reflectance model placed on a surface: world-space wrapper around a [`BsdfModel`] with its
@@ -281,10 +353,10 @@ impl Bsdf<'_> {
             && wo.dot(self.frame.n) > 0.0
     }
 
-    /// Whether an evaluation costs more than a shadow ray (a measured BTF reads 9 slices), so
-    /// that light sampling should test visibility first.
+    /// Whether an evaluation costs more than a shadow ray ([`Bxdf::is_expensive`]), so that
+    /// light sampling should test visibility first.
     pub fn is_expensive(&self) -> bool {
-        matches!(&self.model, BsdfModel::Btf(b) if b.reads_slices())
+        self.model.is_expensive()
     }
 
     /// Samples a world-space incident direction.
@@ -301,14 +373,13 @@ impl Bsdf<'_> {
         })
     }
 
-    /// Starts loading what evaluating (`wo`, `wi`) will read (a measured BTF's slices), so that
-    /// their memory latency overlaps the caller's next step, e.g. the shadow ray towards `wi`.
+    /// Starts loading what evaluating (`wo`, `wi`) will read ([`Bxdf::prefetch`]), so that its
+    /// memory latency overlaps the caller's next step, e.g. the shadow ray towards `wi`.
     /// A no-op for analytic models; never changes a value.
     #[inline]
     pub fn prefetch(&self, wo: Vec3, wi: Vec3) {
-        if let BsdfModel::Btf(b) = &self.model {
-            b.prefetch(self.frame.to_local(wo), self.frame.to_local(wi));
-        }
+        self.model
+            .prefetch(self.frame.to_local(wo), self.frame.to_local(wi));
     }
 
     /// [`Bsdf::sample`] that, for an expensive BSDF ([`Bsdf::is_expensive`]), leaves the value
@@ -317,7 +388,7 @@ impl Bsdf<'_> {
     /// [`Bsdf::sample`] for the same inputs.
     pub fn sample_deferred(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<DeferredSample> {
         match &self.model {
-            BsdfModel::Btf(b) if b.reads_slices() => {
+            b if b.is_expensive() => {
                 let wo_local = self.frame.to_local(wo);
                 let (wi_local, pdf) = b.sample_direction(wo_local, u, uc)?;
                 let wi = self.frame.to_world(wi_local);

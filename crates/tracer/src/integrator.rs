@@ -105,11 +105,11 @@ impl Integrator<'_> {
             if depth >= self.max_depth {
                 break;
             }
-            let mut bsdf = slot.material.bsdf(&si, &scene.images);
-            if let crate::bsdf::BsdfModel::Btf(b) = &mut bsdf.model {
-                b.set_seed(sampler.next_u32());
-                b.set_bounced(depth > 0);
-            }
+            let bsdf = slot.material.bsdf(
+                &si,
+                &scene.images,
+                &mut crate::bsdf::VertexContext::new(depth, sampler),
+            );
             let wo = si.wo;
             let eps = Self::eps(si.p);
             // Light sampling: Some(f) to go on with (f known, or None = evaluate once visible), None

@@ -4,7 +4,7 @@
 //! turns a [`SurfaceInteraction`] (UV, texture frame from dP/du, dP/dv or TANGENT, shading
 //! normal) into a measured BTF evaluated in that frame.
 
-use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert};
+use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert, VertexContext};
 use crate::btf_material::BtfMaterial;
 use crate::frame::Frame;
 use crate::interaction::SurfaceInteraction;
@@ -143,8 +143,14 @@ impl Material {
         }
     }
 
-    /// The BSDF at the interaction: textures looked up, normal map applied to the shading frame.
-    pub fn bsdf(&self, si: &SurfaceInteraction, images: &[Image]) -> Bsdf<'_> {
+    /// The BSDF at the interaction: textures looked up, normal map applied to the shading frame;
+    /// `ctx` tells it about the path vertex (depth, random bits) for models that care.
+    pub fn bsdf(
+        &self,
+        si: &SurfaceInteraction,
+        images: &[Image],
+        ctx: &mut VertexContext<'_>,
+    ) -> Bsdf<'_> {
         match self {
             Material::Pbr(m) => {
                 let mut base = m.base_color;
@@ -180,7 +186,7 @@ impl Material {
             Material::Btf(m) => Bsdf {
                 frame: si.frame,
                 ng: si.ng,
-                model: BsdfModel::Btf(m.at(si.uv[0], si.frame.to_local(si.wo))),
+                model: BsdfModel::Btf(m.at_vertex(si.uv[0], si.frame.to_local(si.wo), ctx)),
             },
         }
     }

@@ -1,0 +1,305 @@
+//! Evaluation straight from a factored BTF (DESIGN.md §5, issue 11): per colour channel the
+//! (light·view) × texel matrix is `A · Sᵀ` with K components, an angular factor row per
+//! (light, view) pair and a spatial factor row per texel. Nothing is ever expanded to slices.
+//!
+//! Layout for the hot loop: every factor row holds the three channels' K values back to back,
+//! each padded with zeros to a multiple of 8 (`kp`), f32; a channel whose factor is shared by all
+//! channels (FMF's spatial or angular side) is stored once and read at offset 0. Linear colour
+//! models blend first — the angular rows by the up to 9 direction weights, the spatial rows by the
+//! 4 bilinear weights — and then take one K-long dot product per channel; logarithmic models
+//! decode every (pair, tap) product and blend the decoded values, as a raw dataset blends its
+//! decoded slices.
+
+use crate::ubo2014::color::ColorModel;
+use glam::Vec3;
+
+/// Components are padded to a multiple of this (one AVX register of f32).
+const LANES: usize = 8;
+/// Blend buffers up to this many floats live on the stack.
+const STACK: usize = 3 * 64;
+
+/// One side (angular or spatial) of a factorisation in the hot-loop layout.
+#[derive(Debug, Clone)]
+pub(crate) struct Side {
+    /// Row-major, `stride` floats per row.
+    pub data: Vec<f32>,
+    /// Floats per row: 3·kp, or kp when all channels share the side.
+    pub stride: usize,
+    /// Where channel c's kp values start in a row.
+    pub offset: [usize; 3],
+}
+
+impl Side {
+    /// An empty side of `rows` rows, per channel or shared.
+    pub fn zeros(rows: usize, kp: usize, shared: bool) -> Side {
+        let stride = if shared { kp } else { 3 * kp };
+        Side {
+            data: vec![0.0; rows * stride],
+            stride,
+            offset: if shared { [0; 3] } else { [0, kp, 2 * kp] },
+        }
+    }
+
+    #[inline(always)]
+    fn row(&self, r: usize) -> &[f32] {
+        &self.data[r * self.stride..(r + 1) * self.stride]
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 4
+    }
+}
+
+/// A factored BTF ready to evaluate.
+#[derive(Debug, Clone)]
+pub struct Factors {
+    /// Components per channel as stored.
+    pub(crate) k: [usize; 3],
+    /// Padded component count.
+    pub(crate) kp: usize,
+    /// One row per (light, view): row l + nL·v.
+    pub(crate) angular: Side,
+    /// One row per texel: row x + W·y, y = 0 the first stored (top) image row.
+    pub(crate) spatial: Side,
+    pub(crate) model: ColorModel,
+    /// cos θ_l per light when the data lack it (cosine flag 0): B = value · cos θ_l.
+    pub(crate) cos_light: Option<Vec<f32>>,
+    pub(crate) lights: usize,
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+}
+
+impl Factors {
+    /// Components per channel.
+    pub fn components(&self) -> [usize; 3] {
+        self.k
+    }
+
+    /// The colour model.
+    pub fn color_model(&self) -> ColorModel {
+        self.model
+    }
+
+    /// Bytes of the resident factors.
+    pub fn bytes(&self) -> usize {
+        self.angular.bytes()
+            + self.spatial.bytes()
+            + self.cos_light.as_ref().map_or(0, |c| c.len() * 4)
+    }
+
+    #[inline(always)]
+    fn pair_weight(&self, l: u32, w: f32) -> f32 {
+        match &self.cos_light {
+            Some(c) => w * c[l as usize],
+            None => w,
+        }
+    }
+
+    #[inline(always)]
+    fn angular_row(&self, l: u32, v: u32) -> usize {
+        l as usize + self.lights * v as usize
+    }
+
+    #[inline(always)]
+    fn spatial_row(&self, x: u32, y: u32) -> usize {
+        let x = if x < self.width { x } else { x % self.width };
+        let y = if y < self.height { y } else { y % self.height };
+        x as usize + self.width as usize * y as usize
+    }
+
+    /// Σ_pairs Σ_taps w_pair · b_tap · B(pair, tap): the BTF at four source texels (bilinear or
+    /// any taps the caller chose, e.g. through a tile map) for weighted (light, view) pairs.
+    /// Coordinates wrap. Indices must be in range (the interpolators give only such).
+    #[inline]
+    pub fn eval(&self, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4], b: &[f32; 4]) -> Vec3 {
+        if self.model.is_linear() {
+            self.eval_linear(pairs, texels, b)
+        } else {
+            self.eval_decoded(pairs, texels, b)
+        }
+    }
+
+    /// Blend first, then one dot product per channel.
+    #[inline]
+    fn eval_linear(
+        &self,
+        pairs: &[(u32, u32, f32)],
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+    ) -> Vec3 {
+        let (sa, ss) = (self.angular.stride, self.spatial.stride);
+        if sa <= STACK && ss <= STACK {
+            let mut a = [0f32; STACK];
+            let mut s = [0f32; STACK];
+            self.blend_linear(pairs, texels, b, &mut a[..sa], &mut s[..ss])
+        } else {
+            let mut a = vec![0f32; sa];
+            let mut s = vec![0f32; ss];
+            self.blend_linear(pairs, texels, b, &mut a, &mut s)
+        }
+    }
+
+    #[inline(always)]
+    fn blend_linear(
+        &self,
+        pairs: &[(u32, u32, f32)],
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+        a: &mut [f32],
+        s: &mut [f32],
+    ) -> Vec3 {
+        let mut wsum = 0.0f32;
+        for &(l, v, w) in pairs {
+            let w = self.pair_weight(l, w);
+            wsum += w;
+            axpy(a, w, self.angular.row(self.angular_row(l, v)));
+        }
+        for (&(x, y), &bw) in texels.iter().zip(b) {
+            axpy(s, bw, self.spatial.row(self.spatial_row(x, y)));
+        }
+        let kp = self.kp;
+        let mut c = [0f32; 3];
+        for (ch, out) in c.iter_mut().enumerate() {
+            let ao = self.angular.offset[ch];
+            let so = self.spatial.offset[ch];
+            *out = dot(&a[ao..ao + kp], &s[so..so + kp]);
+        }
+        let l = self.model.linear(c);
+        let o = self.model.offset();
+        let wsum = wsum * (b[0] + b[1] + b[2] + b[3]);
+        Vec3::new(l[0] + o[0] * wsum, l[1] + o[1] * wsum, l[2] + o[2] * wsum)
+    }
+
+    /// Decode every (pair, tap) product, then blend (non-linear colour models).
+    fn eval_decoded(
+        &self,
+        pairs: &[(u32, u32, f32)],
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+    ) -> Vec3 {
+        let rows = texels.map(|(x, y)| self.spatial_row(x, y));
+        let mut acc = Vec3::ZERO;
+        for &(l, v, w) in pairs {
+            let w = self.pair_weight(l, w);
+            let ar = self.angular_row(l, v);
+            for (&sr, &bw) in rows.iter().zip(b) {
+                acc += (w * bw) * Vec3::from(self.texel_rows(ar, sr));
+            }
+        }
+        acc
+    }
+
+    /// The decoded value of angular row `ar` at spatial row `sr` (before the cosine).
+    #[inline]
+    fn texel_rows(&self, ar: usize, sr: usize) -> [f32; 3] {
+        let (a, s, kp) = (self.angular.row(ar), self.spatial.row(sr), self.kp);
+        let mut c = [0f32; 3];
+        for (ch, out) in c.iter_mut().enumerate() {
+            let ao = self.angular.offset[ch];
+            let so = self.spatial.offset[ch];
+            *out = dot(&a[ao..ao + kp], &s[so..so + kp]);
+        }
+        self.model.decode(c)
+    }
+
+    /// B at measured pair (light, view) and texel (x, y): the file's own decode (colour model,
+    /// logarithm, cosine rule).
+    pub fn texel(&self, light: u32, view: u32, x: u32, y: u32) -> [f32; 3] {
+        let v = self.texel_rows(self.angular_row(light, view), self.spatial_row(x, y));
+        let w = self.pair_weight(light, 1.0);
+        v.map(|c| c * w)
+    }
+
+    /// Slice (light, view) expanded: width × height RGB, row 0 first.
+    pub fn slice(&self, light: u32, view: u32) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.width as usize * self.height as usize * 3);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                out.extend(self.texel(light, view, x, y));
+            }
+        }
+        out
+    }
+
+    /// Mean B of every slice (index light · views + view, as the tracer's tables want): exact
+    /// for linear models (the angular rows against the mean spatial row); for logarithmic models
+    /// the mean over a grid of at most 32 × 32 texels.
+    pub fn mean_table(&self, views: usize) -> Vec<Vec3> {
+        let n = self.width as usize * self.height as usize;
+        let mut table = vec![Vec3::ZERO; self.lights * views];
+        if self.model.is_linear() {
+            let mut mean = vec![0f64; self.spatial.stride];
+            for r in 0..n {
+                for (m, &v) in mean.iter_mut().zip(self.spatial.row(r)) {
+                    *m += v as f64;
+                }
+            }
+            let mean: Vec<f32> = mean.iter().map(|&m| (m / n as f64) as f32).collect();
+            for l in 0..self.lights as u32 {
+                for v in 0..views as u32 {
+                    let a = self.angular.row(self.angular_row(l, v));
+                    let mut c = [0f32; 3];
+                    for (ch, out) in c.iter_mut().enumerate() {
+                        let (ao, so) = (self.angular.offset[ch], self.spatial.offset[ch]);
+                        *out = dot(&a[ao..ao + self.kp], &mean[so..so + self.kp]);
+                    }
+                    let d = self.model.decode(c);
+                    let w = self.pair_weight(l, 1.0);
+                    table[l as usize * views + v as usize] = w * Vec3::from(d);
+                }
+            }
+        } else {
+            let step_x = (self.width / 32).max(1);
+            let step_y = (self.height / 32).max(1);
+            let rows: Vec<usize> = (0..self.height)
+                .step_by(step_y as usize)
+                .flat_map(|y| {
+                    (0..self.width)
+                        .step_by(step_x as usize)
+                        .map(move |x| (x, y))
+                })
+                .map(|(x, y)| self.spatial_row(x, y))
+                .collect();
+            for l in 0..self.lights as u32 {
+                for v in 0..views as u32 {
+                    let ar = self.angular_row(l, v);
+                    let sum: Vec3 = rows
+                        .iter()
+                        .map(|&sr| Vec3::from(self.texel_rows(ar, sr)))
+                        .sum();
+                    table[l as usize * views + v as usize] =
+                        self.pair_weight(l, 1.0) * sum / rows.len() as f32;
+                }
+            }
+        }
+        table
+    }
+}
+
+/// y += w · x over equal-length rows (lengths are multiples of [`LANES`]).
+#[inline(always)]
+fn axpy(y: &mut [f32], w: f32, x: &[f32]) {
+    for (yc, xc) in y.chunks_exact_mut(LANES).zip(x.chunks_exact(LANES)) {
+        for i in 0..LANES {
+            yc[i] += w * xc[i];
+        }
+    }
+}
+
+/// x · y over equal-length rows (lengths are multiples of [`LANES`]), in [`LANES`] partial sums.
+#[inline(always)]
+fn dot(x: &[f32], y: &[f32]) -> f32 {
+    let mut acc = [0f32; LANES];
+    for (xc, yc) in x.chunks_exact(LANES).zip(y.chunks_exact(LANES)) {
+        for i in 0..LANES {
+            acc[i] += xc[i] * yc[i];
+        }
+    }
+    acc.iter().sum()
+}
+
+/// `k` rounded up to a multiple of [`LANES`].
+pub(crate) fn padded(k: usize) -> usize {
+    k.div_ceil(LANES) * LANES
+}
