@@ -87,6 +87,8 @@ pub fn bilinear_taps(x: f32, y: f32, w: u32, h: u32) -> ([(u32, u32); 4], [f32; 
 pub type Pairs9 = [(u32, u32, f32); 9];
 
 /// Where evaluations read the data from.
+// One per dataset, so the cache's size inline costs nothing; a box would add a load per lookup.
+#[allow(clippy::large_enum_variant)]
 enum Store {
     /// Decoded slices, through the cache.
     Slices(SliceCache),

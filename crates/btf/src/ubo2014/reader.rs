@@ -435,9 +435,11 @@ fn factors(
         )));
     }
     // Check the whole block against the file before allocating any of it.
-    let total = (k as u64)
-        .checked_add((rows as u64).checked_mul(k as u64).unwrap_or(u64::MAX))
-        .and_then(|n| n.checked_add((cols as u64).checked_mul(k as u64)?))
+    let (k64, r64, c64) = (k as u64, rows as u64, cols as u64);
+    let total = r64
+        .checked_add(c64)
+        .and_then(|n| n.checked_add(1))
+        .and_then(|n| n.checked_mul(k64))
         .and_then(|n| n.checked_mul(size as u64));
     c.need(total, &format!("{what}: S, U and S·Vᵀ"))?;
     c.skip(k as u64 * size as u64, &format!("{what}: S"))?;
