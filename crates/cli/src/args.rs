@@ -36,59 +36,7 @@ pub enum Command {
     Merge(crate::merge::MergeArgs),
 }
 
-/// Parses a byte count with an optional K/M/G suffix (powers of 1024), e.g. `512M`.
-pub fn parse_bytes(s: &str) -> Result<u64, String> {
-    let t = s.trim();
-    let (num, mult) = match t.char_indices().last() {
-        Some((i, c)) if c.is_ascii_alphabetic() => {
-            let m: u64 = match c.to_ascii_uppercase() {
-                'K' => 1 << 10,
-                'M' => 1 << 20,
-                'G' => 1 << 30,
-                'T' => 1 << 40,
-                'B' => 1,
-                _ => {
-                    return Err(format!(
-                        "{s}: unknown size suffix {c:?}; use K, M or G, e.g. 512M"
-                    ));
-                }
-            };
-            (&t[..i], m)
-        }
-        _ => (t, 1),
-    };
-    let value: f64 = num.trim().parse().map_err(|_| {
-        format!("{s}: not a size; write bytes with an optional K/M/G suffix, e.g. 512M")
-    })?;
-    if !value.is_finite() || value < 0.0 {
-        return Err(format!(
-            "{s}: a size must be a non-negative number, e.g. 512M"
-        ));
-    }
-    let bytes = value * mult as f64;
-    if bytes > u64::MAX as f64 / 2.0 {
-        return Err(format!("{s}: that size is too large"));
-    }
-    Ok(bytes as u64)
-}
-
-/// Parses `WxH` (or a single number for a square).
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let parse = |p: &str| {
-        p.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&v| (1..=1 << 20).contains(&v))
-            .ok_or_else(|| format!("{s}: write the texture size as WxH in texels, e.g. 1024x1024"))
-    };
-    match s.split_once(['x', 'X', '*']) {
-        Some((w, h)) => Ok((parse(w)?, parse(h)?)),
-        None => {
-            let v = parse(s)?;
-            Ok((v, v))
-        }
-    }
-}
+pub use tracer::btf_params::{parse_bytes, parse_size};
 
 /// What `--aov` writes instead of the rendered image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -134,6 +82,19 @@ pub enum IndirectArg {
     Mean,
 }
 
+/// `--progress`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ProgressArg {
+    /// A progress bar when stderr is a terminal, nothing otherwise.
+    Auto,
+    /// A progress bar.
+    Bar,
+    /// One JSON object per line on stderr: start, progress, done (for Blender and scripts).
+    Json,
+    /// Nothing.
+    None,
+}
+
 /// `btf-trace SCENE [options]`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -172,28 +133,31 @@ pub struct RenderArgs {
     /// (`MATERIAL=DIR`); repeatable. Materials may also name one in glTF extras {"btf": "dir"}.
     #[arg(long, value_name = "[MATERIAL=]DIR")]
     pub btf: Vec<tracer::btf_assign::BtfAssignment>,
-    /// Slice-cache budget in bytes (K/M/G suffix), shared by all BTF datasets.
-    #[arg(long = "btf-cache", value_name = "SIZE", default_value = "512M", value_parser = parse_bytes)]
-    pub btf_cache: u64,
-    /// Distinct toroidal source tiles for the Wang-tile enlargement; 0 = no synthesis.
-    #[arg(long = "btf-tiles", value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u32).range(0..=6))]
-    pub btf_tiles: u32,
-    /// Tile side in texels; 0 = detect from the sample.
-    #[arg(long = "btf-tile-size", value_name = "PX", default_value_t = 0)]
-    pub btf_tile_size: u32,
+    /// Slice-cache budget in bytes (K/M/G suffix), shared by all BTF datasets; given, it also
+    /// replaces the budgets materials set in their extras [default: 512M].
+    #[arg(long = "btf-cache", value_name = "SIZE", value_parser = parse_bytes)]
+    pub btf_cache: Option<u64>,
+    /// Distinct toroidal source tiles for the Wang-tile enlargement; 0 = no synthesis
+    /// [default: 2].
+    #[arg(long = "btf-tiles", value_name = "N", value_parser = clap::value_parser!(u32).range(0..=6))]
+    pub btf_tiles: Option<u32>,
+    /// Tile side in texels; 0 = detect from the sample [default: 0].
+    #[arg(long = "btf-tile-size", value_name = "PX")]
+    pub btf_tile_size: Option<u32>,
     /// Size of the enlarged BTF texture spanning UV [0,1]², e.g. 1024x1024
     /// [default: the sample's size with --btf-tiles 0, else 4× it].
     #[arg(long = "btf-size", value_name = "WxH", value_parser = parse_size)]
     pub btf_size: Option<(u32, u32)>,
-    /// Interpolation between measured directions.
-    #[arg(long = "btf-interp", value_enum, default_value = "delaunay")]
-    pub btf_interp: InterpArg,
-    /// How each evaluation combines the slices of its nearest measured directions.
-    #[arg(long = "btf-filter", value_enum, default_value = "auto")]
-    pub btf_filter: FilterArg,
-    /// What BTF surfaces reached by a bounce evaluate.
-    #[arg(long = "btf-indirect", value_enum, default_value = "full")]
-    pub btf_indirect: IndirectArg,
+    /// Interpolation between measured directions [default: delaunay].
+    #[arg(long = "btf-interp", value_enum)]
+    pub btf_interp: Option<InterpArg>,
+    /// How each evaluation combines the slices of its nearest measured directions
+    /// [default: auto].
+    #[arg(long = "btf-filter", value_enum)]
+    pub btf_filter: Option<FilterArg>,
+    /// What BTF surfaces reached by a bounce evaluate [default: full].
+    #[arg(long = "btf-indirect", value_enum)]
+    pub btf_indirect: Option<IndirectArg>,
     /// Folder for cached tile sets [default: next to each dataset, else the user cache folder].
     #[arg(long = "btf-tile-cache", value_name = "DIR")]
     pub btf_tile_cache: Option<std::path::PathBuf>,
@@ -204,6 +168,10 @@ pub struct RenderArgs {
     /// BTF-versus-smooth comparisons.
     #[arg(long)]
     pub smooth: bool,
+    /// Progress report: a bar on a terminal (`auto`), always a `bar`, `json` lines on stderr
+    /// for programs (DESIGN.md §8), or `none`.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: ProgressArg,
     /// Write an arbitrary output variable instead of the rendered image.
     #[arg(long, value_enum)]
     pub aov: Option<AovArg>,
@@ -279,12 +247,14 @@ mod tests {
         .unwrap();
         assert_eq!(c.render.btf.len(), 2);
         assert_eq!(c.render.btf[1].material.as_deref(), Some("sofa"));
-        assert_eq!(c.render.btf_cache, 64 << 20);
+        assert_eq!(c.render.btf_cache, Some(64 << 20));
         assert_eq!(c.render.btf_size, Some((512, 256)));
-        assert_eq!(c.render.btf_interp, InterpArg::Nearest3);
+        assert_eq!(c.render.btf_interp, Some(InterpArg::Nearest3));
         assert!(c.render.smooth);
-        assert_eq!(c.render.btf_filter, FilterArg::Auto);
-        assert_eq!(c.render.btf_indirect, IndirectArg::Full);
+        assert_eq!(c.render.btf_filter, None);
+        assert_eq!(c.render.btf_indirect, None);
+        assert_eq!(c.render.btf_tiles, Some(0));
+        assert_eq!(c.render.progress, ProgressArg::Auto);
         let c = Cli::try_parse_from([
             "btf-trace",
             "s.gltf",
@@ -294,8 +264,11 @@ mod tests {
             "mean",
         ])
         .unwrap();
-        assert_eq!(c.render.btf_filter, FilterArg::Stochastic);
-        assert_eq!(c.render.btf_indirect, IndirectArg::Mean);
+        assert_eq!(c.render.btf_filter, Some(FilterArg::Stochastic));
+        assert_eq!(c.render.btf_indirect, Some(IndirectArg::Mean));
+        let c = Cli::try_parse_from(["btf-trace", "s.gltf", "--progress", "json"]).unwrap();
+        assert_eq!(c.render.progress, ProgressArg::Json);
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--progress", "xml"]).is_err());
         assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--btf-filter", "fast"]).is_err());
         assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--preview", "--smooth"]).is_err());
         assert!(

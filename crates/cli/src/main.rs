@@ -8,6 +8,7 @@ mod args;
 mod info;
 mod memory;
 mod merge;
+mod progress;
 mod render;
 mod roll;
 mod split;

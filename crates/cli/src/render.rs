@@ -2,17 +2,18 @@
 
 use crate::args::{AovArg, FilterArg, IndirectArg, InterpArg, RenderArgs};
 use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
+use crate::progress::{Progress, json_line};
 use anyhow::{Context, Result, bail};
 use btf::Interpolation;
 use glam::Vec3;
-use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
+use serde_json::json;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use tracer::aov::{Aov, render_aov};
-use tracer::btf_assign::{BtfSettings, assign_btfs};
+use tracer::btf_assign::{BtfSettings, assign_btfs, total_budget};
 use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
+use tracer::btf_params::BtfParams;
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
 use tracer::image_io::{OutputFormat, read_exr_rgb, write_image, write_image_part};
@@ -172,13 +173,14 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     }
 
+    let btf_settings = btf_settings(&args);
     // The memory guard: the film and the BTF caches are the parts that scale with the options.
     let estimate = MemoryEstimate {
         film: MemoryEstimate::film_bytes(crop.width(), crop.height()),
         btf_caches: if args.btf.is_empty() && scene.btf_hints.is_empty() {
             0
         } else {
-            args.btf_cache
+            total_budget(&scene, &btf_settings)
         },
         scene: MemoryEstimate::scene_bytes(scene_path),
     };
@@ -198,36 +200,6 @@ pub fn run(args: RenderArgs) -> Result<()> {
         );
     }
 
-    let btf_settings = BtfSettings {
-        cache_budget: args.btf_cache,
-        interpolation: match args.btf_interp {
-            InterpArg::Delaunay => Interpolation::Delaunay,
-            InterpArg::Nearest3 => Interpolation::Nearest3,
-        },
-        tiles: TileOptions {
-            tiles: args.btf_tiles,
-            tile_size: args.btf_tile_size,
-            seed: args.seed,
-            cache_dir: args.btf_tile_cache.clone(),
-        },
-        size: args.btf_size,
-        filter: match args.btf_filter {
-            FilterArg::Auto => None,
-            FilterArg::Exact => Some(BtfFilter::Exact),
-            FilterArg::Stochastic => Some(BtfFilter::Stochastic),
-        },
-        indirect: match args.btf_indirect {
-            IndirectArg::Full => BtfIndirect::Full,
-            IndirectArg::Mean => BtfIndirect::Mean,
-        },
-        mode: if args.preview {
-            BtfMode::Preview
-        } else if args.smooth {
-            BtfMode::Smooth
-        } else {
-            BtfMode::Full
-        },
-    };
     let assigned = assign_btfs(&mut scene, &args.btf, &btf_settings)?;
     for a in &assigned {
         let m = &a.material;
@@ -308,28 +280,20 @@ pub fn run(args: RenderArgs) -> Result<()> {
         return Ok(());
     }
 
-    let bar = if std::io::stderr().is_terminal() {
-        let pb =
-            ProgressBar::new(settings.width as u64 * settings.height as u64 * settings.spp as u64);
-        pb.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] [{wide_bar}] {percent}% ETA {eta}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        Some(pb)
-    } else {
-        None
-    };
-    let progress = |done: u64, _total: u64| {
-        if let Some(pb) = &bar {
-            pb.set_position(done);
-        }
-    };
+    let total = crop.width() as u64 * crop.height() as u64 * settings.spp as u64;
+    let bar = Progress::start(
+        args.progress,
+        total,
+        json!({
+            "width": settings.width,
+            "height": settings.height,
+            "spp": settings.spp,
+            "output": args.output.display().to_string(),
+        }),
+    );
+    let progress = |done: u64, total: u64| bar.update(done, total);
     let rendered = tracer::render(&scene, &settings, &progress)?;
-    if let Some(pb) = &bar {
-        pb.finish_and_clear();
-    }
+    bar.finish();
     // A slice that failed to decode mid-render (a corrupt file the validation could not see)
     // makes the image wrong: say which, and keep any earlier output untouched.
     for a in &assigned {
@@ -345,6 +309,32 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .with_context(|| format!("rendered, but could not save {}", args.output.display()))?;
     let s = &rendered.stats;
     let secs = s.render_time.as_secs_f64().max(1e-9);
+    if bar.is_json() {
+        let btfs: Vec<_> = assigned
+            .iter()
+            .map(|a| {
+                let st = a.material.btf.stats();
+                json!({
+                    "dataset": a.material.dir.display().to_string(),
+                    "materials": a.slots,
+                    "evaluations": a.material.eval_time().1,
+                    "lookups": st.lookups,
+                    "hits": st.hits,
+                    "misses": st.misses,
+                    "bytes_decoded": st.bytes_decoded,
+                    "budget": st.budget_bytes,
+                })
+            })
+            .collect();
+        json_line(&json!({
+            "event": "done",
+            "output": args.output.display().to_string(),
+            "interrupted": rendered.interrupted,
+            "seconds": secs,
+            "samples": s.samples,
+            "btf": btfs,
+        }));
+    }
     if rendered.interrupted {
         let min = rendered.sample_counts.iter().min().copied().unwrap_or(0);
         let max = rendered.sample_counts.iter().max().copied().unwrap_or(0);
@@ -384,6 +374,43 @@ pub fn run(args: RenderArgs) -> Result<()> {
         rendered.camera.name.as_deref().unwrap_or("unnamed"),
     );
     Ok(())
+}
+
+/// The BTF settings of the command line: its flags are the overrides, the defaults are
+/// [`BtfSettings::default`]'s (materials' extras sit between them).
+fn btf_settings(args: &RenderArgs) -> BtfSettings {
+    let defaults = BtfSettings::default();
+    let overrides = BtfParams {
+        tiles: args.btf_tiles,
+        tile_size: args.btf_tile_size,
+        cache: args.btf_cache,
+        size: args.btf_size,
+        interpolation: args.btf_interp.map(|i| match i {
+            InterpArg::Delaunay => Interpolation::Delaunay,
+            InterpArg::Nearest3 => Interpolation::Nearest3,
+        }),
+        filter: args.btf_filter.map(|f| match f {
+            FilterArg::Auto => None,
+            FilterArg::Exact => Some(BtfFilter::Exact),
+            FilterArg::Stochastic => Some(BtfFilter::Stochastic),
+        }),
+        indirect: args.btf_indirect.map(|i| match i {
+            IndirectArg::Full => BtfIndirect::Full,
+            IndirectArg::Mean => BtfIndirect::Mean,
+        }),
+        preview: args.preview.then_some(true),
+        smooth: args.smooth.then_some(true),
+    };
+    BtfSettings {
+        cache_budget: args.btf_cache.unwrap_or(defaults.cache_budget),
+        tiles: TileOptions {
+            seed: args.seed,
+            cache_dir: args.btf_tile_cache.clone(),
+            ..defaults.tiles.clone()
+        },
+        overrides,
+        ..defaults
+    }
 }
 
 /// More samples than this cannot finish on any machine we know of.

@@ -25,6 +25,12 @@ pub fn resolve_crop(args: &RenderArgs, width: u32, height: u32) -> Result<Crop> 
     Ok(crop)
 }
 
+/// An optional flag's value, `default` when not given (a material's extras may set it, and the
+/// scene's hash covers those).
+fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or_else(|| "default".to_string(), |v| v.to_string())
+}
+
 /// One canonical line of every option that changes pixels (not threads, output or crop), in a
 /// fixed order: parts of one image have equal lines.
 pub fn settings_line(args: &RenderArgs, height: u32) -> String {
@@ -47,9 +53,9 @@ pub fn settings_line(args: &RenderArgs, height: u32) -> String {
         args.camera.as_deref().unwrap_or("default"),
         args.env.as_deref().unwrap_or("default"),
         btf.join(","),
-        args.btf_cache,
-        args.btf_tiles,
-        args.btf_tile_size,
+        opt(args.btf_cache),
+        opt(args.btf_tiles),
+        opt(args.btf_tile_size),
         args.btf_size
             .map_or("default".to_string(), |(w, h)| format!("{w}x{h}")),
         args.btf_interp,

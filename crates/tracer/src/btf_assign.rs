@@ -1,9 +1,12 @@
 //! Which glTF materials get which BTF dataset: `--btf DIR` (every material), `--btf NAME=DIR`
 //! (the material of that name; wins over the former) and glTF `extras` `{"btf": "dir"}`
-//! (relative to the scene file; the fallback). Each dataset is opened once, with its slice cache
-//! and tile set, however many materials share it.
+//! (relative to the scene file; the fallback). A material's BTF parameters come from
+//! [`BtfSettings::overrides`] (the command line's flags), else from its `extras` (`btf_tiles`, ...,
+//! see [`crate::btf_params`]), else from [`BtfSettings`]' defaults. Each dataset is opened once per
+//! distinct interpolation and budget, with its slice cache, however many materials share it.
 
 use crate::btf_material::{BtfFilter, BtfIndirect, BtfMaterial, BtfMode};
+use crate::btf_params::BtfParams;
 use crate::btf_tiles::{TileOptions, TileOrigin, tile_set};
 use crate::error::{Result, TracerError};
 use crate::material::Material;
@@ -48,10 +51,12 @@ impl std::str::FromStr for BtfAssignment {
     }
 }
 
-/// How BTF materials are set up (the paper's control panel, §3.4).
+/// How BTF materials are set up (the paper's control panel, §3.4). The fields other than
+/// `overrides` are defaults: a material's `extras` parameters win over them.
 #[derive(Clone, Debug)]
 pub struct BtfSettings {
-    /// Slice-cache budget in bytes, shared evenly by all datasets of the render.
+    /// Slice-cache budget in bytes, shared evenly by the datasets whose materials do not give
+    /// their own (`extras.btf_cache`).
     pub cache_budget: u64,
     /// Direction interpolation.
     pub interpolation: Interpolation,
@@ -68,6 +73,10 @@ pub struct BtfSettings {
     pub filter: Option<BtfFilter>,
     /// What vertices reached by a bounce evaluate.
     pub indirect: BtfIndirect,
+    /// Parameters given explicitly (on the command line): they win over every material's
+    /// `extras`. `overrides.cache` makes all datasets share `cache_budget` evenly, ignoring the
+    /// materials' own budgets.
+    pub overrides: BtfParams,
 }
 
 impl Default for BtfSettings {
@@ -80,8 +89,89 @@ impl Default for BtfSettings {
             mode: BtfMode::Full,
             filter: None,
             indirect: BtfIndirect::Full,
+            overrides: BtfParams::default(),
         }
     }
+}
+
+/// A material slot's parameters after precedence (command line, extras, defaults).
+#[derive(Clone, Debug, PartialEq)]
+struct Resolved {
+    dir: PathBuf,
+    tiles: TileOptions,
+    size: Option<(u32, u32)>,
+    interpolation: Interpolation,
+    filter: Option<BtfFilter>,
+    indirect: BtfIndirect,
+    mode: BtfMode,
+    /// The dataset's own budget (`extras.btf_cache`), `None` = a share of the global one.
+    own_budget: Option<u64>,
+}
+
+impl Resolved {
+    fn new(dir: PathBuf, extras: &BtfParams, settings: &BtfSettings) -> Resolved {
+        let cli = &settings.overrides;
+        let p = cli.or(extras);
+        Resolved {
+            dir,
+            tiles: TileOptions {
+                tiles: p.tiles.unwrap_or(settings.tiles.tiles),
+                tile_size: p.tile_size.unwrap_or(settings.tiles.tile_size),
+                ..settings.tiles.clone()
+            },
+            size: p.size.or(settings.size),
+            interpolation: p.interpolation.unwrap_or(settings.interpolation),
+            filter: p.filter.unwrap_or(settings.filter),
+            indirect: p.indirect.unwrap_or(settings.indirect),
+            mode: cli.mode(extras.mode(settings.mode)),
+            own_budget: if cli.cache.is_some() {
+                None
+            } else {
+                extras.cache
+            },
+        }
+    }
+
+    fn same_group(&self, other: &Resolved) -> bool {
+        same_dir(&self.dir, &other.dir)
+            && Resolved {
+                dir: PathBuf::new(),
+                ..self.clone()
+            } == Resolved {
+                dir: PathBuf::new(),
+                ..other.clone()
+            }
+    }
+
+    /// Whether two groups can share one opened dataset (and its slice cache).
+    fn same_dataset(&self, other: &Resolved) -> bool {
+        same_dir(&self.dir, &other.dir)
+            && self.interpolation == other.interpolation
+            && self.own_budget == other.own_budget
+    }
+}
+
+/// The budget shared by datasets without their own: `--btf-cache` when given, else the scene's
+/// `extras.btf_cache`, else the default.
+fn shared_budget(scene: &Scene, settings: &BtfSettings) -> u64 {
+    match (settings.overrides.cache, scene.btf_cache) {
+        (None, Some(b)) => b,
+        _ => settings.cache_budget,
+    }
+}
+
+/// The total slice-cache budget a render of `scene` may use under `settings`: the shared budget
+/// plus the budgets materials give their own datasets (an upper bound, for the memory guard).
+pub fn total_budget(scene: &Scene, settings: &BtfSettings) -> u64 {
+    if settings.overrides.cache.is_some() {
+        return settings.cache_budget;
+    }
+    shared_budget(scene, settings)
+        + scene
+            .btf_params
+            .iter()
+            .filter_map(|(_, p)| p.cache)
+            .fold(0u64, u64::saturating_add)
 }
 
 /// A dataset placed on the scene's materials.
@@ -187,59 +277,91 @@ pub fn assign_btfs(
             });
         }
     }
-    // One dataset per distinct folder.
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    for d in chosen.iter().flatten() {
-        if !dirs.iter().any(|x| same_dir(x, d)) {
-            dirs.push(d.clone());
+    // Group the slots by dataset and resolved parameters: one material per group.
+    let mut groups: Vec<(Resolved, Vec<usize>)> = Vec::new();
+    for (i, dir) in chosen.iter().enumerate() {
+        let Some(dir) = dir else { continue };
+        let extras = scene
+            .btf_params
+            .iter()
+            .find(|(m, _)| *m as usize == i)
+            .map(|(_, p)| p.clone())
+            .unwrap_or_default();
+        let r = Resolved::new(dir.clone(), &extras, settings);
+        match groups.iter_mut().find(|(g, _)| g.same_group(&r)) {
+            Some((_, slots)) => slots.push(i),
+            None => groups.push((r, vec![i])),
         }
     }
-    if dirs.is_empty() {
+    if groups.is_empty() {
         return Ok(Vec::new());
     }
-    let per_dataset = settings.cache_budget / dirs.len() as u64;
-    let mut out = Vec::with_capacity(dirs.len());
-    for dir in &dirs {
+    // Datasets to open: one per folder, interpolation and budget.
+    let mut datasets: Vec<Resolved> = Vec::new();
+    for (g, _) in &groups {
+        if !datasets.iter().any(|d| d.same_dataset(g)) {
+            datasets.push(g.clone());
+        }
+    }
+    let sharing = datasets.iter().filter(|d| d.own_budget.is_none()).count() as u64;
+    let shared_budget = shared_budget(scene, settings) / sharing.max(1);
+    let mut opened: Vec<(Resolved, u64, Arc<Btf>)> = Vec::with_capacity(datasets.len());
+    for d in datasets {
+        let budget = d.own_budget.unwrap_or(shared_budget);
         let opts = BtfOptions {
-            cache_budget: usize::try_from(per_dataset).unwrap_or(usize::MAX),
-            interpolation: settings.interpolation,
+            cache_budget: usize::try_from(budget).unwrap_or(usize::MAX),
+            interpolation: d.interpolation,
             ..BtfOptions::default()
         };
-        let btf = Btf::open(dir, opts).map_err(|e| match (&e, dirs.len()) {
-            (btf::BtfError::BudgetTooSmall { .. }, n) if n > 1 => TracerError::Settings(format!(
+        let btf = Btf::open(&d.dir, opts).map_err(|e| match (&e, d.own_budget, sharing) {
+            (btf::BtfError::BudgetTooSmall { .. }, None, n) if n > 1 => TracerError::Settings(format!(
                 "{e} (--btf-cache is shared evenly by the render's {n} BTF datasets: raise it to at least {n} times that)"
+            )),
+            (btf::BtfError::BudgetTooSmall { .. }, Some(_), _) => TracerError::Settings(format!(
+                "{e} (the budget is the btf_cache of material {} in {}'s extras: raise it, or give --btf-cache)",
+                groups
+                    .iter()
+                    .find(|(g, _)| g.same_dataset(&d))
+                    .map(|(_, s)| names[s[0]].as_str())
+                    .unwrap_or("?"),
+                scene.source.display()
             )),
             _ => TracerError::Btf(e),
         })?;
-        let (tiles, origin) = tile_set(&btf, &settings.tiles)?;
+        opened.push((d, budget, Arc::new(btf)));
+    }
+    let mut out = Vec::with_capacity(groups.len());
+    for (g, slots) in &groups {
+        let (_, budget, btf) = opened
+            .iter()
+            .find(|(d, _, _)| d.same_dataset(g))
+            .expect("every group's dataset was opened");
+        let (tiles, origin) = tile_set(btf, &g.tiles)?;
         let dataset_bytes = btf.source().slice_bytes() as u64 * btf.source().slice_count() as u64;
-        let filter = settings.filter.unwrap_or(if per_dataset >= dataset_bytes {
+        let filter = g.filter.unwrap_or(if *budget >= dataset_bytes {
             BtfFilter::Exact
         } else {
             BtfFilter::Stochastic
         });
-        let size = settings.size.unwrap_or(if tiles.is_identity() {
+        let size = g.size.unwrap_or(if tiles.is_identity() {
             (btf.width(), btf.height())
         } else {
             (btf.width() * 4, btf.height() * 4)
         });
-        let slots: Vec<usize> = (0..chosen.len())
-            .filter(|&i| chosen[i].as_ref().is_some_and(|d| same_dir(d, dir)))
-            .collect();
         let slot_names: Vec<String> = slots.iter().map(|&i| names[i].clone()).collect();
         let material = Arc::new(
             BtfMaterial::new(
                 slot_names.join(", "),
-                dir.clone(),
-                Arc::new(btf),
+                g.dir.clone(),
+                btf.clone(),
                 Arc::new(tiles),
                 size,
-                settings.mode,
+                g.mode,
             )?
             .with_filter(filter)
-            .with_indirect(settings.indirect),
+            .with_indirect(g.indirect),
         );
-        for &i in &slots {
+        for &i in slots {
             scene.materials[i].material = Material::Btf(material.clone());
         }
         out.push(AssignedBtf {

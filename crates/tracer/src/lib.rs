@@ -15,6 +15,7 @@ pub mod aov;
 pub mod bsdf;
 pub mod btf_assign;
 pub mod btf_material;
+pub mod btf_params;
 pub mod btf_tiles;
 pub mod camera;
 pub mod distribution;

@@ -10,6 +10,7 @@
 //! KHR_materials_specular is honoured for its factors when a file uses it (not when it requires
 //! it: the gltf crate refuses required extensions it does not know).
 
+use crate::btf_params::BtfParams;
 use crate::camera::{CameraDesc, Projection};
 use crate::error::{Result, TracerError};
 use crate::light::PunctualLight;
@@ -142,10 +143,13 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         b.add_image(img);
     }
     for m in doc.materials() {
-        let hint = btf_hint(&m, path)?;
+        let (hint, params) = btf_hint(&m, path)?;
         let slot = b.add_material(convert_material(m));
         if let Some(dir) = hint {
             b.add_btf_hint(slot, dir);
+        }
+        if !params.is_empty() {
+            b.add_btf_params(slot, params);
         }
     }
     // The glTF default material, for primitives without one.
@@ -162,6 +166,7 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
             path: path.to_path_buf(),
             message: "the file has no scene to render; add a scene with nodes".into(),
         })?;
+    let shared_budget = scene_btf_cache(&scene, path)?;
     let mut ctx = LoadCtx {
         buffers: &buffers,
         builder: b,
@@ -177,6 +182,7 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         return Err(e);
     }
     let mut scene = ctx.builder.build();
+    scene.btf_cache = shared_budget;
     if doc.animations().next().is_some() {
         scene
             .warnings
@@ -393,29 +399,61 @@ fn info_ref(info: gltf::texture::Info, srgb: bool) -> Option<TextureRef> {
     texture_ref(info.texture(), info.tex_coord(), ext.as_ref(), srgb)
 }
 
-/// The BTF dataset a material names in its `extras` (`{"btf": "relative/dir"}`), if any.
-fn btf_hint(m: &gltf::Material, path: &Path) -> Result<Option<String>> {
+/// The BTF dataset a material names in its `extras` (`{"btf": "relative/dir"}`), if any, and its
+/// BTF parameters there (`btf_tiles`, ...; DESIGN.md §9).
+fn btf_hint(m: &gltf::Material, path: &Path) -> Result<(Option<String>, BtfParams)> {
     let Some(raw) = m.extras() else {
+        return Ok((None, BtfParams::default()));
+    };
+    let name = m.name().unwrap_or("unnamed");
+    let err = |message: String| TracerError::Scene {
+        path: path.to_path_buf(),
+        message,
+    };
+    let value: serde_json::Value = serde_json::from_str(raw.get())
+        .map_err(|e| err(format!("material {name}: unreadable extras: {e}")))?;
+    let Some(map) = value.as_object() else {
+        return Ok((None, BtfParams::default()));
+    };
+    let params = BtfParams::from_extras(map).map_err(|e| {
+        err(format!(
+            "material {name}: {e} (fix it in the material's extras; in Blender, the material's BTF panel)"
+        ))
+    })?;
+    match map.get("btf") {
+        None => Ok((None, params)),
+        Some(serde_json::Value::String(s)) => Ok((Some(s.clone()), params)),
+        Some(other) => Err(err(format!(
+            "material {name}: extras.btf is {other}, expected a dataset path string such as \"btf/wood\""
+        ))),
+    }
+}
+
+/// The slice-cache budget a glTF scene's `extras` give the datasets whose materials set none
+/// (`{"btf_cache": "512M"}`, DESIGN.md §9).
+fn scene_btf_cache(scene: &gltf::Scene, path: &Path) -> Result<Option<u64>> {
+    let err = |message: String| TracerError::Scene {
+        path: path.to_path_buf(),
+        message,
+    };
+    let Some(raw) = scene.extras() else {
         return Ok(None);
     };
-    let value: serde_json::Value =
-        serde_json::from_str(raw.get()).map_err(|e| TracerError::Scene {
-            path: path.to_path_buf(),
-            message: format!(
-                "material {}: unreadable extras: {e}",
-                m.name().unwrap_or("unnamed")
-            ),
-        })?;
-    match value.get("btf") {
-        None => Ok(None),
-        Some(serde_json::Value::String(s)) => Ok(Some(s.clone())),
-        Some(other) => Err(TracerError::Scene {
-            path: path.to_path_buf(),
-            message: format!(
-                "material {}: extras.btf is {other}, expected a folder path string such as \"btf/wood\"",
-                m.name().unwrap_or("unnamed")
-            ),
-        }),
+    let value: serde_json::Value = serde_json::from_str(raw.get())
+        .map_err(|e| err(format!("scene extras are unreadable: {e}")))?;
+    let Some(v) = value.get("btf_cache") else {
+        return Ok(None);
+    };
+    let bytes = match v {
+        serde_json::Value::String(s) => crate::btf_params::parse_bytes(s).ok(),
+        serde_json::Value::Number(n) => n.as_u64(),
+        _ => None,
+    };
+    match bytes {
+        Some(b) if b > 0 => Ok(Some(b)),
+        _ => Err(err(format!(
+            "the scene's extras.btf_cache is {v}, expected a budget such as \"512M\" or 536870912"
+        ))),
     }
 }
 

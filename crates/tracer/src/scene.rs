@@ -81,6 +81,12 @@ pub struct Scene {
     /// BTF datasets named by materials' glTF `extras` (`{"btf": "dir"}`): (material slot, path as
     /// written, relative to the scene file's folder).
     pub btf_hints: Vec<(u32, String)>,
+    /// Per-material BTF parameters from the materials' `extras` (`btf_tiles`, `btf_cache`, ...;
+    /// DESIGN.md §9): (material slot, parameters). Only materials that set one are listed.
+    pub btf_params: Vec<(u32, crate::btf_params::BtfParams)>,
+    /// The shared slice-cache budget the glTF scene's `extras` set (`btf_cache`), if any: the
+    /// default of `--btf-cache` for this file.
+    pub btf_cache: Option<u64>,
 }
 
 /// Where a primitive's triangles came from.
@@ -265,6 +271,11 @@ impl SceneBuilder {
     /// Records that material slot `material` names a BTF dataset in its glTF `extras`.
     pub fn add_btf_hint(&mut self, material: u32, dir: String) {
         self.scene.btf_hints.push((material, dir));
+    }
+
+    /// Records material slot `material`'s BTF parameters from its glTF `extras`.
+    pub fn add_btf_params(&mut self, material: u32, params: crate::btf_params::BtfParams) {
+        self.scene.btf_params.push((material, params));
     }
 
     /// Adds a material slot; returns its index.
