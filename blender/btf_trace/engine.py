@@ -124,8 +124,9 @@ class BtfTraceRenderEngine(bpy.types.RenderEngine):
             self.report({"ERROR"}, str(e))
             return
         _, env_warning = export.world_environment(scene)
-        if env_warning:
-            self.report({"WARNING"}, env_warning)
+        for warning in [env_warning, *export.unrendered_features(gltf)]:
+            if warning:
+                self.report({"WARNING"}, warning)
         output = os.path.join(folder, "render.exr")
         for stale in (output, os.path.join(folder, "render_theta_i.exr")):
             if os.path.exists(stale):

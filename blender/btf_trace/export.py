@@ -64,6 +64,35 @@ def export_scene(scene, folder):
     return path
 
 
+#: glTF material extensions the exporter may write that btf-trace does not render, and what the
+#: surface looks like instead.
+UNRENDERED = {
+    "KHR_materials_sheen": "sheen",
+    "KHR_materials_transmission": "transmission",
+    "KHR_materials_volume": "volume",
+    "KHR_materials_clearcoat": "clearcoat",
+    "KHR_materials_iridescence": "iridescence",
+    "KHR_materials_anisotropy": "anisotropy",
+}
+
+
+def unrendered_features(path):
+    """Warnings for exported material features btf-trace ignores (it renders the base layer)."""
+    with open(path, encoding="utf-8") as f:
+        doc = json.load(f)
+    out = []
+    for m in doc.get("materials", []):
+        if (m.get("extras") or {}).get("btf"):
+            continue  # a BTF material renders its BTF whatever its nodes say
+        used = [UNRENDERED[k] for k in (m.get("extensions") or {}) if k in UNRENDERED]
+        if used:
+            out.append(
+                f"material {m.get('name', '?')}: {', '.join(used)} exported but not rendered by "
+                "btf-trace (it renders the opaque base layer)"
+            )
+    return out
+
+
 def annotate(path, scene):
     """Writes the materials' BTF settings and the scene's render settings into the exported
     file's ``extras`` (the exporter carries only ID custom properties; the add-on's settings are

@@ -128,7 +128,8 @@ def lambert_material(name, albedo):
     """A Principled BSDF that is exactly Lambertian in Cycles (no specular) and exports as glTF
     PBR with KHR_materials_specular factor 0 (Lambertian in btf-trace)."""
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (albedo, albedo, albedo, 1.0)
     bsdf.inputs["Roughness"].default_value = 1.0

@@ -165,3 +165,23 @@ def test_bad_extras_value_is_a_cli_error(addon, btf_bin, tmp_path):
     assert status == 2
     lines = [l for l in err.splitlines() if l.startswith("error:")]
     assert len(lines) == 1 and "extras.btf_tiles" in lines[0] and "fabric" in lines[0], err
+
+
+def test_sheen_and_transmission_render_as_the_base_layer(addon, btf_bin, tmp_path):
+    """The exporter writes KHR_materials_sheen/transmission; the CLI renders such a file (its
+    base layer) and the add-on warns about what it ignores."""
+    from btf_trace import export as exporter
+
+    scene = c.plane_scene()
+    glass = c.lambert_material("glassy", 0.5)
+    bsdf = glass.node_tree.nodes["Principled BSDF"]
+    bsdf.inputs["Transmission Weight"].default_value = 1.0
+    bsdf.inputs["Sheen Weight"].default_value = 1.0
+    c.add_plane(scene, size=0.3, location=(0.0, 0.0, 0.05), name="Glass").data.materials.append(glass)
+    gltf, doc = export(scene, str(tmp_path / "glassy"))
+    ext = next(m for m in doc["materials"] if m["name"] == "glassy")["extensions"]
+    assert "KHR_materials_transmission" in ext and "KHR_materials_sheen" in ext, ext
+    warnings = exporter.unrendered_features(gltf)
+    assert len(warnings) == 1 and "glassy" in warnings[0] and "transmission" in warnings[0], warnings
+    px, _ = cli_render(btf_bin, gltf, str(tmp_path / "glassy.exr"))
+    assert max(px[0::4]) > 0.01
