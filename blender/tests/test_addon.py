@@ -4,6 +4,7 @@ render equals a CLI render of the glTF it exported."""
 import os
 import subprocess
 import sys
+import textwrap
 import zipfile
 
 import conftest as c
@@ -58,14 +59,30 @@ def test_extension_zip_validates_and_installs(tmp_path):
         tool = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
     v = subprocess.run([sys.executable, tool, "validate", out], capture_output=True, text=True)
     assert v.returncode == 0, v.stdout + v.stderr
-    repo = tmp_path / "repo"
-    repo.mkdir()
-    i = subprocess.run(
-        [sys.executable, tool, "install-files", "--local-dir", str(repo), out], capture_output=True, text=True
+    # `blender --command extension install-file -r user_default -e ZIP`, run in a Blender whose
+    # user folder is a scratch one; then the installed extension renders.
+    script = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {c.HERE!r})
+        import bpy
+        from bl_pkg import bl_extension_cli
+        rc = bl_extension_cli.cli_extension_handler(["install-file", "-r", "user_default", "-e", {out!r}])
+        assert rc == 0, rc
+        name = "bl_ext.user_default.btf_trace"
+        assert name in bpy.context.preferences.addons, list(bpy.context.preferences.addons.keys())
+        bpy.context.preferences.addons[name].preferences.binary_path = {c.binary_path()!r}
+        import conftest
+        scene = conftest.plane_scene()
+        assert bpy.ops.render.render() == {{"FINISHED"}}
+        print("EXTENSION RENDERED")
+        """
     )
-    assert i.returncode == 0, i.stdout + i.stderr
-    assert (repo / "btf_trace" / "blender_manifest.toml").is_file()
-    assert (repo / "btf_trace" / "engine.py").is_file()
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    assert "EXTENSION RENDERED" in p.stdout, p.stdout + p.stderr
+    installed = tmp_path / "user" / "extensions" / "user_default" / "btf_trace"
+    assert (installed / "blender_manifest.toml").is_file() and (installed / "engine.py").is_file()
 
 
 def test_render_equals_cli_render_of_the_export(addon, tmp_path):
