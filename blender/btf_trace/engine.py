@@ -89,6 +89,9 @@ class BtfTraceRenderEngine(bpy.types.RenderEngine):
     bl_label = "btf-trace"
     bl_use_preview = False
     bl_use_postprocess = True
+    # Materials keep Blender's shader nodes (their glTF export and their look in the viewport).
+    bl_use_shading_nodes_custom = False
+    bl_use_eevee_viewport = True
 
     def _should_stop(self):
         """Whether the user asked to stop (Esc). A Python method, so that tests can press Esc."""
