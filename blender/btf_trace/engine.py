@@ -138,7 +138,10 @@ class BtfTraceRenderEngine(bpy.types.RenderEngine):
         LAST_RUN.update(command=cmd, folder=folder, gltf=gltf, output=output, version=version)
         started = time.monotonic()
 
+        LAST_RUN["progress"] = []
+
         def on_progress(fraction):
+            LAST_RUN["progress"].append(fraction)
             self.update_progress(fraction)
             self.update_stats(
                 "btf-trace",

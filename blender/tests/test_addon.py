@@ -93,6 +93,9 @@ def test_render_equals_cli_render_of_the_export(addon, tmp_path):
 
     run = dict(engine.LAST_RUN)
     assert run["returncode"] == 0, run
+    # The status bar followed the CLI's --progress json lines up to 100 %.
+    assert run["progress"] and run["progress"][-1] == 1.0, run["progress"]
+    assert run["done"]["samples"] == 24 * 24 * 2
     w, h, blender_px = c.render_result_pixels(scene, str(tmp_path / "result.exr"))
     assert (w, h) == (24, 24)
     # The same command on the exported file, written elsewhere.
