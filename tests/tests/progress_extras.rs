@@ -14,7 +14,17 @@ fn fabric() -> PathBuf {
 fn render(scene: &Path, out: &Path, flags: &[&str]) -> (i32, Vec<Value>, String, Vec<f32>) {
     let o = Command::new(btf_trace_bin())
         .arg(scene)
-        .args(["--width", "16", "--height", "16", "--spp", "2", "--progress", "json", "-o"])
+        .args([
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "2",
+            "--progress",
+            "json",
+            "-o",
+        ])
         .arg(out)
         .args(flags)
         .output()
@@ -56,7 +66,10 @@ fn progress_json_lines() {
     let scene = scene_with(&tmp, "a", json!({"btf": fabric()}));
     let (code, events, stderr, _) = render(&scene, &tmp.join("a.exr"), &[]);
     assert_eq!(code, 0, "{stderr}");
-    let kinds: Vec<&str> = events.iter().map(|e| e["event"].as_str().unwrap()).collect();
+    let kinds: Vec<&str> = events
+        .iter()
+        .map(|e| e["event"].as_str().unwrap())
+        .collect();
     assert_eq!(kinds.first(), Some(&"start"), "{stderr}");
     assert_eq!(kinds.last(), Some(&"done"), "{stderr}");
     let total = events[0]["total"].as_u64().unwrap();
@@ -103,16 +116,31 @@ fn extras_parameters_and_flag_precedence() {
 fn bad_extras_are_one_error_line() {
     let tmp = Scratch::new("extras-bad");
     for (name, extras, key) in [
-        ("typo", json!({"btf": fabric(), "btf_tile": 2}), "extras.btf_tile"),
-        ("range", json!({"btf": fabric(), "btf_tiles": 9}), "extras.btf_tiles"),
-        ("kind", json!({"btf": fabric(), "btf_interp": "cubic"}), "extras.btf_interp"),
+        (
+            "typo",
+            json!({"btf": fabric(), "btf_tile": 2}),
+            "extras.btf_tile",
+        ),
+        (
+            "range",
+            json!({"btf": fabric(), "btf_tiles": 9}),
+            "extras.btf_tiles",
+        ),
+        (
+            "kind",
+            json!({"btf": fabric(), "btf_interp": "cubic"}),
+            "extras.btf_interp",
+        ),
     ] {
         let scene = scene_with(&tmp, name, extras);
-        let (code, _, stderr, _) = render(&scene, &tmp.join(format!("{name}.exr")), &[]);
+        let (code, _, stderr, _) = render(&scene, &tmp.join(&format!("{name}.exr")), &[]);
         assert_eq!(code, 2, "{stderr}");
         let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
         assert_eq!(errors.len(), 1, "{stderr}");
-        assert!(errors[0].contains(key) && errors[0].contains("cloth"), "{stderr}");
-        assert!(!tmp.join(format!("{name}.exr")).exists());
+        assert!(
+            errors[0].contains(key) && errors[0].contains("cloth"),
+            "{stderr}"
+        );
+        assert!(!tmp.join(&format!("{name}.exr")).exists());
     }
 }
