@@ -51,6 +51,15 @@ pub enum AovArg {
     Albedo,
 }
 
+/// `--sampler`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SamplerArg {
+    /// Owen-scrambled Sobol points in Morton order: stratified, less noise at equal samples.
+    Sobol,
+    /// Independent uniform random numbers.
+    Independent,
+}
+
 /// `--btf-interp`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum InterpArg {
@@ -189,6 +198,10 @@ pub struct RenderArgs {
     /// crop): re-run farm tasks finish only what is missing.
     #[arg(long = "skip-complete")]
     pub skip_complete: bool,
+    /// Where the random numbers come from. Either way a pixel's samples depend only on the seed,
+    /// the pixel and the sample number (the same image at any thread count or crop).
+    #[arg(long, value_enum, default_value_t = SamplerArg::Sobol)]
+    pub sampler: SamplerArg,
 }
 
 #[cfg(test)]

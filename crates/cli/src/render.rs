@@ -1,6 +1,6 @@
 //! The render command: load, render with a progress bar, write, summarise.
 
-use crate::args::{AovArg, FilterArg, IndirectArg, InterpArg, RenderArgs};
+use crate::args::{AovArg, FilterArg, IndirectArg, InterpArg, RenderArgs, SamplerArg};
 use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
 use crate::progress::{Progress, json_line};
 use anyhow::{Context, Result, bail};
@@ -254,6 +254,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         environment,
         tile_size: 16,
         pixel_jitter: !args.no_pixel_jitter,
+        sampler: match args.sampler {
+            SamplerArg::Sobol => tracer::sampler::SamplerKind::ZSobol,
+            SamplerArg::Independent => tracer::sampler::SamplerKind::Independent,
+        },
+        rr_depth: tracer::integrator::RR_DEPTH,
         cancel: Some(cancel.clone()),
         crop: Some(crop),
     };

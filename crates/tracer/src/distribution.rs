@@ -145,6 +145,113 @@ impl Distribution2D {
     }
 }
 
+/// A discrete distribution sampled in constant time by Walker's alias method (Vose's
+/// construction): one table entry per item, so a choice among 10⁶ lights touches two cache lines
+/// instead of the ~20 of a binary search. It takes a full 32-bit uniform so that each item's
+/// probability is resolved to 2⁻³² rather than to the 2⁻²⁴ of an `f32` in [0, 1).
+#[derive(Clone, Debug)]
+pub struct AliasTable {
+    /// Per bucket: the threshold (of 2³²) below which the bucket's own item is chosen, the alias
+    /// chosen otherwise, and the probabilities of both.
+    entries: Vec<AliasEntry>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct AliasEntry {
+    threshold: u32,
+    alias: u32,
+    pmf: f32,
+    /// The alias's probability, kept here so that a choice reads one entry.
+    alias_pmf: f32,
+}
+
+impl AliasTable {
+    /// A table proportional to `weights` (negative or non-finite weights count as zero; all zero
+    /// gives the uniform distribution).
+    pub fn new(weights: &[f32]) -> AliasTable {
+        let n = weights.len();
+        let clean: Vec<f64> = weights
+            .iter()
+            .map(|&w| {
+                if w.is_finite() && w > 0.0 {
+                    w as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let total: f64 = clean.iter().sum();
+        let p: Vec<f64> = if total > 0.0 {
+            clean.iter().map(|w| w / total).collect()
+        } else {
+            vec![1.0 / n.max(1) as f64; n]
+        };
+        let mut scaled: Vec<f64> = p.iter().map(|q| q * n as f64).collect();
+        let mut entries: Vec<AliasEntry> = p
+            .iter()
+            .enumerate()
+            .map(|(i, &q)| AliasEntry {
+                threshold: u32::MAX,
+                alias: i as u32,
+                pmf: q as f32,
+                alias_pmf: q as f32,
+            })
+            .collect();
+        let (mut small, mut large): (Vec<usize>, Vec<usize>) =
+            (0..n).partition(|&i| scaled[i] < 1.0);
+        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+            small.pop();
+            entries[s].threshold = (scaled[s] * 4_294_967_296.0).min(u32::MAX as f64) as u32;
+            entries[s].alias = l as u32;
+            scaled[l] -= 1.0 - scaled[s];
+            if scaled[l] < 1.0 {
+                large.pop();
+                small.push(l);
+            }
+        }
+        // What is left has (up to round-off) probability one of keeping its own item.
+        let pmfs: Vec<f32> = entries.iter().map(|e| e.pmf).collect();
+        for e in &mut entries {
+            e.alias_pmf = pmfs[e.alias as usize];
+        }
+        AliasTable { entries }
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True when there is nothing to choose.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The probability of choosing item `i`.
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.entries.get(i).map_or(0.0, |e| e.pmf)
+    }
+
+    /// Chooses an item for 32 uniform bits `u`; returns (index, probability).
+    #[inline]
+    pub fn sample(&self, u: u32) -> Option<(usize, f32)> {
+        let n = self.entries.len() as u64;
+        if n == 0 {
+            return None;
+        }
+        // The high part of u·n picks the bucket, the low part (rescaled) decides within it.
+        let x = u as u64 * n;
+        let bucket = (x >> 32) as usize;
+        let frac = x as u32;
+        let e = self.entries[bucket];
+        Some(if frac < e.threshold || e.threshold == u32::MAX {
+            (bucket, e.pmf)
+        } else {
+            (e.alias as usize, e.alias_pmf)
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,6 +275,40 @@ mod tests {
                 prop_assert!((d.pmf(i) - expect).abs() < 1e-4);
                 // Stratified u: each count is within one of n·pmf.
                 prop_assert!(((counts[i] as f32) - expect * n as f32).abs() <= 1.5);
+            }
+        }
+    }
+
+    proptest! {
+        /// The probability with which the alias table chooses each item, summed exactly over
+        /// its buckets, is the item's weight share, and is what it reports.
+        #[test]
+        fn alias_table_chooses_by_weight(ws in proptest::collection::vec(0.0f32..10.0, 1..40)) {
+            let t = AliasTable::new(&ws);
+            let total: f64 = ws.iter().map(|&w| w as f64).sum();
+            let n = ws.len();
+            let mut chosen = vec![0.0f64; n];
+            for (b, e) in t.entries.iter().enumerate() {
+                let own = if e.threshold == u32::MAX { 1.0 } else { e.threshold as f64 / 4_294_967_296.0 };
+                chosen[b] += own / n as f64;
+                chosen[e.alias as usize] += (1.0 - own) / n as f64;
+            }
+            for i in 0..n {
+                let expect = if total > 0.0 { ws[i] as f64 / total } else { 1.0 / n as f64 };
+                prop_assert!((chosen[i] - expect).abs() < 1e-6, "item {}: {} vs {}", i, chosen[i], expect);
+                prop_assert!((t.pmf(i) as f64 - expect).abs() < 1e-6);
+            }
+            // And `sample` implements that table: evenly spread u land in proportion.
+            let m = 20_000u64;
+            let mut counts = vec![0u64; n];
+            for k in 0..m {
+                let u = ((k as f64 + 0.5) / m as f64 * 4_294_967_296.0) as u32;
+                let (i, p) = t.sample(u).unwrap();
+                prop_assert!(p > 0.0);
+                counts[i] += 1;
+            }
+            for i in 0..n {
+                prop_assert!((counts[i] as f64 / m as f64 - chosen[i]).abs() < 2.0 * n as f64 / m as f64 + 1e-9);
             }
         }
     }

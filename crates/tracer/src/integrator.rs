@@ -1,16 +1,17 @@
 //! Unidirectional path tracing with next-event estimation and multiple importance sampling.
 //!
-//! At every scattering vertex the estimator adds (a) every punctual light (delta lights: no MIS),
-//! (b) one point on an emissive triangle chosen by power, and (c) one environment direction, the
-//! last two weighted by the power heuristic against BSDF sampling; then it samples the BSDF to
+//! At every scattering vertex the estimator adds (a) one light chosen by power among the punctual
+//! lights (delta lights: no MIS) and the emissive triangles (a uniform point on the triangle), and
+//! (b) one environment direction, area lights and environment weighted by the power heuristic
+//! against BSDF sampling; then it samples the BSDF to
 //! continue the path, and the emitters such a ray hits are weighted by the same heuristic. Russian
-//! roulette starts after three scattering events. `max_depth` counts scattering events: 1 is
+//! roulette starts after [`RR_DEPTH`] scattering events by default. `max_depth` counts scattering events: 1 is
 //! direct lighting only, 0 shows emitters and the environment alone.
 
 use crate::accel::Accel;
 use crate::env::Environment;
-use crate::light::AreaLights;
-use crate::sampler::Sampler;
+use crate::light_sampler::{LightSampler, SampledLight};
+use crate::sampler::PixelSampler;
 use crate::sampling::power_heuristic;
 use crate::scene::Scene;
 use glam::Vec3;
@@ -21,12 +22,14 @@ pub struct Integrator<'a> {
     pub scene: &'a Scene,
     /// Its BVH.
     pub accel: &'a Accel,
-    /// Its emissive triangles.
-    pub area_lights: &'a AreaLights,
+    /// Its lights (punctual and emissive triangles), chosen by power.
+    pub lights: &'a LightSampler,
     /// The environment.
     pub env: &'a Environment,
     /// Maximum number of scattering events per path.
     pub max_depth: u32,
+    /// Russian roulette begins after this many scattering events.
+    pub rr_depth: u32,
 }
 
 /// Per-thread ray counts.
@@ -38,8 +41,10 @@ pub struct RayCounters {
     pub shadow: u64,
 }
 
-/// Russian roulette begins after this many scattering events.
-const RR_START: u32 = 3;
+/// Russian roulette begins after this many scattering events unless set otherwise (pbrt-v4 starts
+/// after 1, Mitsuba 3 after 5: later costs time per sample and saves variance; see the render
+/// bench and docs/DESIGN.md).
+pub const RR_DEPTH: u32 = 3;
 
 impl Integrator<'_> {
     /// Ray offset scale at `p`.
@@ -53,7 +58,7 @@ impl Integrator<'_> {
         &self,
         mut o: Vec3,
         mut d: Vec3,
-        sampler: &mut Sampler,
+        sampler: &mut PixelSampler,
         counters: &mut RayCounters,
     ) -> Vec3 {
         let scene = self.scene;
@@ -96,8 +101,8 @@ impl Integrator<'_> {
                     1.0
                 } else {
                     let cos_l = si.ng.dot(si.wo).abs();
-                    let pdf_l = self.area_lights.pdf_area(scene, hit.triangle) * hit.t * hit.t
-                        / cos_l.max(1e-8);
+                    let pdf_l =
+                        self.lights.pdf_area(scene, hit.triangle) * hit.t * hit.t / cos_l.max(1e-8);
                     power_heuristic(prev_pdf, pdf_l)
                 };
                 radiance += beta * le * w;
@@ -129,63 +134,62 @@ impl Integrator<'_> {
                 }
             };
 
-            // (a) Punctual lights.
-            for light in &scene.lights {
-                let Some(ls) = light.sample_li(si.p) else {
-                    continue;
-                };
-                let Some(f) = light_f(ls.wi) else {
-                    continue;
-                };
-                let origin = si.spawn_origin(ls.wi);
-                let tmax = if ls.distance.is_finite() {
-                    ls.distance * (1.0 - 1e-4) - eps
-                } else {
-                    f32::INFINITY
-                };
-                counters.shadow += 1;
-                if !self.accel.occluded(origin, ls.wi, 0.0, tmax) {
-                    let f = f.unwrap_or_else(|| bsdf.eval(wo, ls.wi));
-                    radiance += beta * f * ls.li;
-                }
-            }
-
-            // (b) Emissive triangles.
-            let u_pick = sampler.next_f32();
+            // (a) One light, chosen by power among the punctual lights and emissive triangles.
+            let u_pick = sampler.next_uniform_u32();
             let u_tri = sampler.next_2d();
-            if let Some(a) = self.area_lights.sample(scene, u_pick, u_tri) {
-                let to = a.p - si.p;
-                let dist2 = to.length_squared();
-                if dist2 > 0.0 {
-                    let dist = dist2.sqrt();
-                    let wi = to / dist;
-                    let cos_front = a.n.dot(-wi);
-                    let light_slot =
-                        &scene.materials[scene.triangles[a.triangle as usize].material as usize];
-                    let visible_side = cos_front > 0.0 || light_slot.double_sided;
-                    let cos_l = cos_front.abs();
-                    if visible_side
-                        && cos_l > 1e-8
-                        && let Some(f) = light_f(wi)
+            match self.lights.sample(scene, u_pick, u_tri) {
+                Some(SampledLight::Punctual { light, pmf }) => {
+                    if let Some(ls) = light.sample_li(si.p)
+                        && let Some(f) = light_f(ls.wi)
                     {
-                        let le = light_slot.material.emission_at(&a.uv, &scene.images);
-                        let pdf_l = a.pdf_area * dist2 / cos_l;
-                        let origin = si.spawn_origin(wi);
-                        let tmax = dist * (1.0 - 1e-4) - 2.0 * eps;
+                        let origin = si.spawn_origin(ls.wi);
+                        let tmax = if ls.distance.is_finite() {
+                            ls.distance * (1.0 - 1e-4) - eps
+                        } else {
+                            f32::INFINITY
+                        };
                         counters.shadow += 1;
-                        if le != Vec3::ZERO
-                            && pdf_l > 0.0
-                            && !self.accel.occluded(origin, wi, 0.0, tmax)
-                        {
-                            let f = f.unwrap_or_else(|| bsdf.eval(wo, wi));
-                            let w = power_heuristic(pdf_l, bsdf.pdf(wo, wi));
-                            radiance += beta * f * le * (w / pdf_l);
+                        if !self.accel.occluded(origin, ls.wi, 0.0, tmax) {
+                            let f = f.unwrap_or_else(|| bsdf.eval(wo, ls.wi));
+                            radiance += beta * f * ls.li / pmf;
                         }
                     }
                 }
+                Some(SampledLight::Area(a)) => {
+                    let to = a.p - si.p;
+                    let dist2 = to.length_squared();
+                    if dist2 > 0.0 {
+                        let dist = dist2.sqrt();
+                        let wi = to / dist;
+                        let cos_front = a.n.dot(-wi);
+                        let light_slot = &scene.materials
+                            [scene.triangles[a.triangle as usize].material as usize];
+                        let visible_side = cos_front > 0.0 || light_slot.double_sided;
+                        let cos_l = cos_front.abs();
+                        if visible_side
+                            && cos_l > 1e-8
+                            && let Some(f) = light_f(wi)
+                        {
+                            let le = light_slot.material.emission_at(&a.uv, &scene.images);
+                            let pdf_l = a.pdf_area * dist2 / cos_l;
+                            let origin = si.spawn_origin(wi);
+                            let tmax = dist * (1.0 - 1e-4) - 2.0 * eps;
+                            counters.shadow += 1;
+                            if le != Vec3::ZERO
+                                && pdf_l > 0.0
+                                && !self.accel.occluded(origin, wi, 0.0, tmax)
+                            {
+                                let f = f.unwrap_or_else(|| bsdf.eval(wo, wi));
+                                let w = power_heuristic(pdf_l, bsdf.pdf(wo, wi));
+                                radiance += beta * f * le * (w / pdf_l);
+                            }
+                        }
+                    }
+                }
+                None => {}
             }
 
-            // (c) Environment.
+            // (b) Environment.
             let u_env = sampler.next_2d();
             if env_sampled
                 && let Some(es) = self.env.sample(u_env)
@@ -207,7 +211,7 @@ impl Integrator<'_> {
             let u_bsdf = sampler.next_2d();
             let u_lobe = sampler.next_f32();
             let u_rr = sampler.next_f32();
-            if visibility_first && depth + 1 < RR_START {
+            if visibility_first && depth + 1 < self.rr_depth {
                 // No roulette at the next depth, so nothing needs the value before the ray is
                 // traced: trace it while the BSDF's slices load (the same value, applied after).
                 let Some(s) = bsdf.sample_deferred(wo, u_bsdf, u_lobe) else {
@@ -226,7 +230,7 @@ impl Integrator<'_> {
             beta *= bs.f / bs.pdf;
             prev_pdf = bs.pdf;
             depth += 1;
-            if depth >= RR_START {
+            if depth >= self.rr_depth {
                 let q = beta.max_element().min(0.95);
                 if q <= 0.0 || u_rr >= q {
                     break;

@@ -27,6 +27,7 @@ pub mod image_io;
 pub mod integrator;
 pub mod interaction;
 pub mod light;
+pub mod light_sampler;
 pub mod loader;
 pub mod material;
 pub mod microfacet;
@@ -35,6 +36,7 @@ pub mod render;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
+pub mod sobol;
 pub mod texture;
 
 pub use error::TracerError;

@@ -1,13 +1,11 @@
-//! Lights: KHR_lights_punctual point, spot and directional lights, and the emissive triangles of
-//! the scene sampled by power.
+//! Lights: KHR_lights_punctual point, spot and directional lights (the emissive triangles of the
+//! scene and the choice of one light per vertex are in [`crate::light_sampler`]).
 //!
 //! Intensities are radiometric: a point or spot light's `intensity × color` is W/sr, a directional
 //! light's is W/m² (irradiance on a surface facing it). There is no photometric (lm, lx)
 //! conversion, and glTF `range` is ignored (the inverse-square law is kept exact).
 
-use crate::distribution::Distribution1D;
-use crate::scene::Scene;
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 /// A KHR_lights_punctual light in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,6 +51,26 @@ pub struct LightSample {
 }
 
 impl PunctualLight {
+    /// Emitted power (luminance of W), the weight by which a light is chosen; `scene_radius`
+    /// bounds the area a directional light falls on.
+    pub fn power(&self, scene_radius: f32) -> f32 {
+        use std::f32::consts::PI;
+        let lum = crate::bsdf::luminance;
+        match *self {
+            PunctualLight::Point { intensity, .. } => 4.0 * PI * lum(intensity),
+            // The cone's solid angle with the falloff taken as linear between the two angles.
+            PunctualLight::Spot {
+                intensity,
+                cos_inner,
+                cos_outer,
+                ..
+            } => 2.0 * PI * lum(intensity) * (1.0 - 0.5 * (cos_inner + cos_outer)),
+            PunctualLight::Directional { irradiance, .. } => {
+                PI * scene_radius * scene_radius * lum(irradiance)
+            }
+        }
+    }
+
     /// The light arriving at `p`, or `None` when none does (behind a spot's cone, at the light).
     pub fn sample_li(&self, p: Vec3) -> Option<LightSample> {
         match *self {
@@ -105,100 +123,6 @@ impl PunctualLight {
                 distance: f32::INFINITY,
                 li: irradiance,
             }),
-        }
-    }
-}
-
-/// A sampled point on an emissive triangle.
-#[derive(Clone, Copy, Debug)]
-pub struct AreaSample {
-    /// The triangle.
-    pub triangle: u32,
-    /// Barycentrics.
-    pub bary: Vec2,
-    /// Point on the light.
-    pub p: Vec3,
-    /// Front normal of the triangle.
-    pub n: Vec3,
-    /// UV sets at the point.
-    pub uv: [Vec2; 2],
-    /// Area density (probability of the triangle / its area).
-    pub pdf_area: f32,
-}
-
-/// The scene's emissive triangles, chosen in proportion to their emitted power.
-#[derive(Clone, Debug)]
-pub struct AreaLights {
-    triangles: Vec<u32>,
-    distribution: Distribution1D,
-    /// For each scene triangle, its index in `triangles`, or `u32::MAX`.
-    index_of: Vec<u32>,
-}
-
-impl AreaLights {
-    /// Collects every triangle whose material emits.
-    pub fn new(scene: &Scene) -> AreaLights {
-        let scales: Vec<f32> = scene
-            .materials
-            .iter()
-            .map(|m| crate::bsdf::luminance(m.emission_scale(&scene.images)))
-            .collect();
-        let sides: Vec<f32> = scene
-            .materials
-            .iter()
-            .map(|m| if m.double_sided { 2.0 } else { 1.0 })
-            .collect();
-        let mut triangles = Vec::new();
-        let mut weights = Vec::new();
-        let mut index_of = vec![u32::MAX; scene.triangles.len()];
-        for (i, t) in scene.triangles.iter().enumerate() {
-            let m = t.material as usize;
-            let s = scales.get(m).copied().unwrap_or(0.0);
-            if s > 0.0 {
-                index_of[i] = triangles.len() as u32;
-                triangles.push(i as u32);
-                weights.push(s * t.area * sides[m] * std::f32::consts::PI);
-            }
-        }
-        AreaLights {
-            distribution: Distribution1D::new(&weights),
-            triangles,
-            index_of,
-        }
-    }
-
-    /// True when the scene has no emissive triangles.
-    pub fn is_empty(&self) -> bool {
-        self.triangles.is_empty()
-    }
-
-    /// Picks a triangle by power and a uniform point on it.
-    pub fn sample(&self, scene: &Scene, u_pick: f32, u: Vec2) -> Option<AreaSample> {
-        if self.triangles.is_empty() {
-            return None;
-        }
-        let (k, p, _) = self.distribution.sample_discrete(u_pick);
-        let tri = self.triangles[k];
-        let area = scene.triangles[tri as usize].area;
-        let bary = crate::sampling::uniform_triangle(u);
-        let (pos, n, uv) = scene.point_on(tri, bary);
-        Some(AreaSample {
-            triangle: tri,
-            bary,
-            p: pos,
-            n,
-            uv,
-            pdf_area: p / area,
-        })
-    }
-
-    /// The area density with which [`Self::sample`] picks a point on scene triangle `tri`.
-    pub fn pdf_area(&self, scene: &Scene, tri: u32) -> f32 {
-        match self.index_of.get(tri as usize) {
-            Some(&k) if k != u32::MAX => {
-                self.distribution.pmf(k as usize) / scene.triangles[tri as usize].area
-            }
-            _ => 0.0,
         }
     }
 }

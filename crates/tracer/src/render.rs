@@ -6,9 +6,9 @@ use crate::env::Environment;
 use crate::error::{Result, TracerError};
 use crate::film::Film;
 use crate::integrator::{Integrator, RayCounters};
-use crate::light::AreaLights;
+use crate::light_sampler::LightSampler;
 use crate::part::Crop;
-use crate::sampler::Sampler;
+use crate::sampler::{SamplerKind, SamplerSetup};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -67,6 +67,10 @@ pub struct RenderSettings {
     /// Spread each pixel's samples over its square (box filter); `false` samples pixel centres,
     /// which exactness tests and AOVs need.
     pub pixel_jitter: bool,
+    /// Russian roulette begins after this many scattering events.
+    pub rr_depth: u32,
+    /// The sampler (default: Owen-scrambled Sobol in Morton order).
+    pub sampler: SamplerKind,
     /// Set from another thread (a signal handler) to stop early: the samples taken so far are
     /// kept, each pixel divided by its own count, and [`Rendered::interrupted`] is set.
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -88,6 +92,8 @@ impl Default for RenderSettings {
             environment: Environment::default(),
             tile_size: 16,
             pixel_jitter: true,
+            sampler: SamplerKind::default(),
+            rr_depth: crate::integrator::RR_DEPTH,
             cancel: None,
             crop: None,
         }
@@ -237,15 +243,23 @@ pub fn render(
     pool.install(|| {
         let t0 = Instant::now();
         let accel = Accel::from_scene(scene);
-        let area_lights = AreaLights::new(scene);
+        let lights = LightSampler::new(scene);
         let setup_time = t0.elapsed();
         let camera = Camera::new(&desc, settings.width, settings.height);
+        let samplers = SamplerSetup::new(
+            settings.sampler,
+            settings.seed,
+            settings.width,
+            settings.height,
+            settings.spp,
+        );
         let integrator = Integrator {
             scene,
             accel: &accel,
-            area_lights: &area_lights,
+            lights: &lights,
             env: &settings.environment,
             max_depth: settings.max_depth,
+            rr_depth: settings.rr_depth,
         };
         let (w, h, ts) = (settings.width, settings.height, settings.tile_size.max(1));
         // Tiles of the crop; samples stay keyed by the full-image pixel index.
@@ -292,10 +306,9 @@ pub fn render(
                                 px.push((Vec3::ZERO, 0));
                                 continue;
                             }
-                            let pixel = y as u64 * w as u64 + x as u64;
                             let mut sum = Vec3::ZERO;
                             for s in s0..s1 {
-                                let mut sampler = Sampler::new(settings.seed, pixel, s as u64);
+                                let mut sampler = samplers.sampler(x, y, w, s);
                                 let j = sampler.next_2d();
                                 let j = if settings.pixel_jitter {
                                     j

@@ -1,10 +1,104 @@
 //! Deterministic per-sample random numbers.
 //!
-//! Each camera sample owns a PCG32 stream whose state is a hash of (seed, pixel index, sample
-//! index), so the numbers a sample sees never depend on which thread renders it or in what order:
-//! `--threads 1` and `--threads 2` give bit-identical images.
+//! Each camera sample owns its numbers, a function of (seed, full-image pixel, sample index)
+//! only, so they never depend on which thread renders it, in what order, or which crop of the
+//! image is rendered: `--threads 1` and `--threads 2` give bit-identical images. Two kinds
+//! ([`SamplerKind`]): independent PCG32 streams ([`Sampler`]), and Owen-scrambled Sobol points in
+//! Morton order ([`crate::sobol::ZSobolSampler`], the default), which stratify each pixel's samples
+//! in every dimension and lower the error at equal samples.
 
+use crate::sobol::{ZSobolLayout, ZSobolSampler};
 use glam::Vec2;
+
+/// Which sampler a render uses (`--sampler`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Independent uniform random numbers (PCG32 per sample).
+    Independent,
+    /// Owen-scrambled Sobol in Morton order over the image (pbrt-v4's ZSobol idea).
+    #[default]
+    ZSobol,
+}
+
+/// What the samplers of one render share (built once per render).
+#[derive(Clone, Copy, Debug)]
+pub enum SamplerSetup {
+    /// Independent streams from the seed.
+    Independent(u64),
+    /// The Sobol index layout of the full image.
+    ZSobol(ZSobolLayout),
+}
+
+impl SamplerSetup {
+    /// The set-up of a `width × height` (full) image at `spp` samples per pixel.
+    pub fn new(kind: SamplerKind, seed: u64, width: u32, height: u32, spp: u32) -> SamplerSetup {
+        match kind {
+            SamplerKind::Independent => SamplerSetup::Independent(seed),
+            SamplerKind::ZSobol => {
+                SamplerSetup::ZSobol(ZSobolLayout::new(seed, width, height, spp))
+            }
+        }
+    }
+
+    /// The sampler of sample `sample` of full-image pixel (`x`, `y`) of an image `width` wide.
+    pub fn sampler(&self, x: u32, y: u32, width: u32, sample: u32) -> PixelSampler {
+        match self {
+            SamplerSetup::Independent(seed) => PixelSampler::Independent(Sampler::new(
+                *seed,
+                y as u64 * width as u64 + x as u64,
+                sample as u64,
+            )),
+            SamplerSetup::ZSobol(l) => PixelSampler::ZSobol(l.sampler(x, y, sample)),
+        }
+    }
+}
+
+/// The numbers of one camera sample: the integrator's source of randomness.
+#[derive(Clone, Debug)]
+pub enum PixelSampler {
+    /// Independent numbers.
+    Independent(Sampler),
+    /// Low-discrepancy numbers, one dimension per call.
+    ZSobol(ZSobolSampler),
+}
+
+impl PixelSampler {
+    /// 32 bits (for stochastic choices that take an integer seed).
+    #[inline]
+    pub fn next_u32(&mut self) -> u32 {
+        match self {
+            PixelSampler::Independent(s) => s.next_u32(),
+            PixelSampler::ZSobol(s) => s.next_u32(),
+        }
+    }
+
+    /// A number in [0, 1) as 32-bit fixed point (one dimension, at full precision).
+    #[inline]
+    pub fn next_uniform_u32(&mut self) -> u32 {
+        match self {
+            PixelSampler::Independent(s) => s.next_u32(),
+            PixelSampler::ZSobol(s) => s.next_uniform_u32(),
+        }
+    }
+
+    /// A number in [0, 1).
+    #[inline]
+    pub fn next_f32(&mut self) -> f32 {
+        match self {
+            PixelSampler::Independent(s) => s.next_f32(),
+            PixelSampler::ZSobol(s) => s.next_f32(),
+        }
+    }
+
+    /// A point in [0, 1)².
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        match self {
+            PixelSampler::Independent(s) => s.next_2d(),
+            PixelSampler::ZSobol(s) => s.next_2d(),
+        }
+    }
+}
 
 /// SplitMix64 finaliser: a strong 64-bit mixing function.
 #[inline]

@@ -3,10 +3,17 @@
 
 mod common;
 
+use tracer::sampler::SamplerKind;
 use tracer::{RenderSettings, render};
 
 #[test]
 fn one_and_two_threads_give_identical_images() {
+    for sampler in [SamplerKind::ZSobol, SamplerKind::Independent] {
+        identical_at_one_and_two_threads(sampler);
+    }
+}
+
+fn identical_at_one_and_two_threads(sampler: SamplerKind) {
     let path = common::workspace_root().join("assets/cornell/cornell.gltf");
     let scene = tracer::loader::load_gltf(&path).unwrap();
     let base = RenderSettings {
@@ -15,6 +22,7 @@ fn one_and_two_threads_give_identical_images() {
         spp: 4,
         seed: 42,
         max_depth: 6,
+        sampler,
         ..RenderSettings::default()
     };
     let one = render(

@@ -1,0 +1,133 @@
+//! Many punctual lights: one light is chosen by power per shading point, so 10⁵ point lights cost
+//! about what one does (#17: "a scene with 10⁵ point lights renders within 2× the time of one
+//! light at equal samples"), and the choice is unbiased: 10⁵ lights of intensity I/10⁵ clustered
+//! within 10⁻³ of one point give the image of one light of intensity I there.
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use std::time::{Duration, Instant};
+use tracer::camera::{CameraDesc, Projection};
+use tracer::light::PunctualLight;
+use tracer::material::{Material, MaterialSlot};
+use tracer::scene::{MeshData, SceneBuilder};
+use tracer::{RenderSettings, Scene};
+
+const LIGHTS: usize = 100_000;
+
+fn scene(lights: usize) -> Scene {
+    let mut b = SceneBuilder::new("many-lights");
+    let m = b.add_material(MaterialSlot {
+        name: None,
+        double_sided: false,
+        material: Material::Lambert {
+            albedo: Vec3::splat(0.5),
+            emission: Vec3::ZERO,
+        },
+    });
+    let s = 4.0;
+    b.add_mesh(
+        &MeshData {
+            positions: vec![
+                Vec3::new(-s, 0.0, -s),
+                Vec3::new(s, 0.0, -s),
+                Vec3::new(s, 0.0, s),
+                Vec3::new(-s, 0.0, s),
+            ],
+            normals: vec![Vec3::Y; 4],
+            uv0: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
+            indices: vec![[0, 2, 1], [0, 3, 2]],
+            ..MeshData::default()
+        },
+        m,
+    );
+    // A deterministic cloud of radius 1e-3 around (0.3, 1.5, 0), total intensity 3 W/sr.
+    let mut r = tracer::sampler::Sampler::new(11, 0, 0);
+    for i in 0..lights {
+        let jitter = if lights == 1 {
+            Vec3::ZERO
+        } else {
+            (Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) - 0.5) * 2e-3
+        };
+        // Unequal intensities so that the choice by power is exercised.
+        let weight = if lights == 1 {
+            1.0
+        } else {
+            (1 + i % 3) as f32 / (2.0 * lights as f32)
+        };
+        b.add_light(PunctualLight::Point {
+            position: Vec3::new(0.3, 1.5, 0.0) + jitter,
+            intensity: Vec3::splat(3.0 * weight),
+        });
+    }
+    let to_world = Mat4::from_cols(Vec4::X, Vec4::NEG_Z, Vec4::Y, Vec4::new(0.0, 5.0, 0.0, 1.0));
+    b.add_camera(CameraDesc {
+        name: None,
+        projection: Projection::Orthographic {
+            xmag: 2.0,
+            ymag: 2.0,
+        },
+        to_world,
+    });
+    b.build()
+}
+
+#[test]
+fn hundred_thousand_point_lights_cost_about_one() {
+    let one = scene(1);
+    let many = scene(LIGHTS);
+    assert_eq!(many.lights.len(), LIGHTS);
+    let settings = RenderSettings {
+        width: 32,
+        height: 32,
+        spp: 16,
+        seed: 5,
+        max_depth: 2,
+        ..RenderSettings::default()
+    };
+    let time = |s: &Scene| {
+        let t = Instant::now();
+        let out = tracer::render(s, &settings, &|_, _| {}).unwrap();
+        let total = t.elapsed();
+        println!(
+            "{} lights: setup {:?}, tracing {:?}, total {total:?}",
+            s.lights.len(),
+            out.stats.setup_time,
+            out.stats.render_time
+        );
+        (total, out.film)
+    };
+    // Interleaved, fastest of five each: the machine may be loaded by other work.
+    let (mut t1, mut tn) = (Duration::MAX, Duration::MAX);
+    let (mut f1, mut fnn) = (None, None);
+    for _ in 0..5 {
+        let (t, f) = time(&one);
+        t1 = t1.min(t);
+        f1 = Some(f);
+        let (t, f) = time(&many);
+        tn = tn.min(t);
+        fnn = Some(f);
+    }
+    let ratio = tn.as_secs_f64() / t1.as_secs_f64();
+    println!("1 light {t1:?}, {LIGHTS} lights {tn:?}: ratio {ratio:.2}");
+    assert!(
+        ratio < 2.0,
+        "{LIGHTS} lights take {ratio:.2}× the time of one"
+    );
+
+    // The same image in expectation: compare 4×4-pixel block means.
+    let (a, b) = (f1.unwrap(), fnn.unwrap());
+    let mut worst = 0.0f32;
+    for by in 0..8 {
+        for bx in 0..8 {
+            let (mut sa, mut sb) = (0.0f32, 0.0f32);
+            for y in by * 4..by * 4 + 4 {
+                for x in bx * 4..bx * 4 + 4 {
+                    sa += a.get(x, y).x;
+                    sb += b.get(x, y).x;
+                }
+            }
+            worst = worst.max((sa - sb).abs() / sa);
+        }
+    }
+    println!("worst 4×4 block difference {:.3} %", worst * 100.0);
+    assert!(worst < 0.02, "block means differ by {worst}");
+}
