@@ -2,16 +2,16 @@
 //! efficiency = 1 / (time × relMSE) can be compared between variants and between commits.
 //!
 //! - `cornell`: `assets/cornell/cornell.gltf` (34 triangles, Lambertian, one point light),
-//!   256² (512² with `--full`), 16 spp (64 with `--full`), up to 64 scattering events;
+//!   128² (512² with `--full`), 16 spp (64 with `--full`), up to 64 scattering events;
 //! - `spheres`: 1000 UV spheres of 1020 triangles each (1.02 M triangles) on a ground plane, one
-//!   point light, 320×180 (640×360 with `--full`), 16 spp, up to 8 scattering events. The bench
+//!   point light, 160×90 (640×360 with `--full`), 16 spp, up to 8 scattering events. The bench
 //!   writes this glTF itself (into the target directory) and loads it through the glTF loader.
 //!
 //! Each scene is rendered once per variant (samplers, see [`variants`]); the bench prints wall time
 //! of the tracing (BVH build excluded), samples/s, rays/s, relMSE = mean over pixels and channels
-//! of (x − r)² / (r² + 10⁻²) against a high-sample reference (256 × the bench's spp, independent
+//! of (x − r)² / (r² + 10⁻²) against a high-sample reference (64 × the bench's spp, independent
 //! sampler, another seed) made once and cached in `<target>/bench-render/`, and efficiency relative
-//! to the first variant. The reference's own noise adds about 1/256 of the bench's relMSE.
+//! to the first variant. The reference's own noise adds about 1/64 of an independent-sampler run's relMSE.
 //! `--refresh` re-renders the references (do that when a change is meant to alter the converged
 //! image); `--quick`/`--test` is a smoke run (tiny images, no reference).
 //!
@@ -214,7 +214,7 @@ fn rel_mse(img: &[Vec3], reference: &[Vec3]) -> f64 {
 /// The cached reference of a case, rendered when missing (or with `--refresh`).
 fn reference(case: &Case, refresh: bool) -> Vec<Vec3> {
     let s = &case.settings;
-    let ref_spp = s.spp * 256;
+    let ref_spp = s.spp * 64;
     let file = cache_dir().join(format!(
         "{}-{}x{}-d{}-{}spp.exr",
         case.name, s.width, s.height, s.max_depth, ref_spp
@@ -264,7 +264,7 @@ fn main() {
         let (res, spp) = match (quick, full) {
             (true, _) => (32, 2),
             (_, true) => (512, 64),
-            _ => (256, 16),
+            _ => (128, 16),
         };
         cases.push(Case {
             name: "cornell",
@@ -291,7 +291,7 @@ fn main() {
         let ((w, h), spp) = match (quick, full) {
             (true, _) => ((64, 36), 2),
             (_, true) => ((640, 360), 16),
-            _ => ((320, 180), 16),
+            _ => ((160, 90), 16),
         };
         cases.push(Case {
             name: "spheres",

@@ -232,6 +232,13 @@ impl AliasTable {
         self.entries.get(i).map_or(0.0, |e| e.pmf)
     }
 
+    /// The bucket `u` falls in: the item [`Self::sample`] chooses unless it takes the bucket's
+    /// alias (so a caller can ask for the item's data early).
+    #[inline]
+    pub fn bucket(&self, u: u32) -> usize {
+        ((u as u64 * self.entries.len() as u64) >> 32) as usize
+    }
+
     /// Chooses an item for 32 uniform bits `u`; returns (index, probability).
     #[inline]
     pub fn sample(&self, u: u32) -> Option<(usize, f32)> {

@@ -105,6 +105,12 @@ impl LightSampler {
     /// Chooses a light by power with the 32 uniform bits `u_pick`; for a triangle, a uniform
     /// point on it from `u`.
     pub fn sample<'s>(&self, scene: &'s Scene, u_pick: u32, u: Vec2) -> Option<SampledLight<'s>> {
+        // Among many lights, the table entry and the light are two cache misses in a row: ask
+        // for the bucket's own light while the entry loads (it is the choice most of the time).
+        let own = self.distribution.bucket(u_pick);
+        if own < self.punctual {
+            prefetch(&scene.lights[own]);
+        }
         let (k, pmf) = self.distribution.sample(u_pick)?;
         if pmf <= 0.0 {
             return None;
@@ -148,6 +154,20 @@ impl LightSampler {
             _ => 0.0,
         }
     }
+}
+
+/// Asks for the cache line holding `x` (a hint: nothing is read).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `_mm_prefetch` never faults and does not dereference in the language's sense.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            x as *const T as *const i8,
+        )
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 #[cfg(test)]

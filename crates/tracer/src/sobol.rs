@@ -3,12 +3,14 @@
 //! The idea is that of pbrt-v4's `ZSobolSampler` (Ahmed & Wonka, "Screen-Space Blue-Noise Diffusion
 //! of Monte Carlo Sampling Error via Hierarchical Ordering of Pixels", 2020): all samples of all
 //! pixels form one long (0, 2)-sequence in two dimensions (Sobol dimensions 0 and 1), indexed by
-//! the pixel's Morton code followed by the sample number. Each base-4 digit of that index is
+//! the pixel's Morton code followed by the sample number. Each base-4 digit of the pixel part is
 //! permuted by one of the 24 permutations of {0, 1, 2, 3}, chosen by a hash of the digits above it
-//! and of the dimension, so every dimension of the path sees a differently shuffled sequence while
-//! each pixel's 2^k samples stay a stratified (0, k, 2)-net. The values are then Owen-scrambled
-//! with a per-dimension seed (the hash of Laine & Karras as improved by Burley, "Practical
-//! Hash-based Owen Scrambling", 2020).
+//! (once per sample: pbrt-v4 repeats this per dimension, which here cost more than the rays of a
+//! small scene), and the sample number is shuffled per dimension by a nested (Owen) permutation of
+//! its bits, so every dimension sees the pixel's samples in another order while each pixel's first
+//! 2^j samples stay a stratified (0, j, 2)-net and neighbouring pixels together form larger nets.
+//! The values are Owen-scrambled with a per-dimension seed (the hash of Laine & Karras as improved
+//! by Burley, "Practical Hash-based Owen Scrambling", 2020).
 //!
 //! The index depends only on (full-image pixel, sample index) and the scrambles only on (seed,
 //! dimension), so a sample's numbers never depend on thread, tile or crop. Each call to
@@ -29,6 +31,30 @@ const SOBOL_1: [u32; 32] = {
         i += 1;
     }
     c
+};
+
+/// [`SOBOL_1`] as four byte-indexed tables: the matrix is linear over GF(2), so the value of an
+/// index is the XOR of the values of its four bytes.
+const SOBOL_1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut v = 0;
+        while v < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if v & (1 << bit) != 0 {
+                    x ^= SOBOL_1[8 * b + bit];
+                }
+                bit += 1;
+            }
+            t[b][v] = x;
+            v += 1;
+        }
+        b += 1;
+    }
+    t
 };
 
 /// The 24 permutations of {0, 1, 2, 3}, each packed as four 2-bit entries.
@@ -63,17 +89,12 @@ pub fn sobol_0(a: u32) -> u32 {
 
 /// Sobol dimension 1 of index `a`, as 32-bit fixed point.
 #[inline]
-pub fn sobol_1(mut a: u32) -> u32 {
-    let mut v = 0u32;
-    let mut i = 0;
-    while a != 0 {
-        if a & 1 != 0 {
-            v ^= SOBOL_1[i];
-        }
-        a >>= 1;
-        i += 1;
-    }
-    v
+pub fn sobol_1(a: u32) -> u32 {
+    let t = &SOBOL_1_BYTES;
+    t[0][(a & 255) as usize]
+        ^ t[1][((a >> 8) & 255) as usize]
+        ^ t[2][((a >> 16) & 255) as usize]
+        ^ t[3][(a >> 24) as usize]
 }
 
 /// A nested uniform (Owen) scramble of the 32-bit fixed-point value `v`: each bit is flipped by a
@@ -133,15 +154,32 @@ impl ZSobolLayout {
         ZSobolLayout {
             seed,
             log2_spp,
-            base4_digits: res + log2_spp.div_ceil(2),
+            base4_digits: res,
         }
     }
 
     /// The sampler of sample `sample` of full-image pixel (`x`, `y`).
     pub fn sampler(&self, x: u32, y: u32, sample: u32) -> ZSobolSampler {
+        let morton = morton2(x, y);
+        let key = mix64(self.seed ^ 0x243f_6a88_85a3_08d3);
+        // The pixel's digits, each permuted by a hash of the digits above it (and the seed).
+        let mut pixel = 0u64;
+        let mut i = self.base4_digits;
+        while i > 0 {
+            i -= 1;
+            let shift = 2 * i;
+            let digit = (morton >> shift) & 3;
+            let higher = morton >> (shift + 2);
+            let p = ((mix64(higher ^ key) >> 24) % 24) as usize;
+            pixel |= (((PERMUTATIONS[p] >> (2 * digit)) & 3) as u64) << shift;
+        }
+        let mask = (1u64 << self.log2_spp) - 1;
         ZSobolSampler {
-            layout: *self,
-            morton: (morton2(x, y) << self.log2_spp) | sample as u64,
+            seed: self.seed,
+            log2_spp: self.log2_spp,
+            pixel: pixel << self.log2_spp,
+            pixel_key: mix64(pixel ^ key) as u32,
+            sample: sample as u64 & mask,
             dimension: 0,
         }
     }
@@ -150,50 +188,42 @@ impl ZSobolLayout {
 /// The sampler of one camera sample (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct ZSobolSampler {
-    layout: ZSobolLayout,
-    morton: u64,
+    seed: u64,
+    log2_spp: u32,
+    /// The permuted pixel part of the Sobol index, shifted above the sample bits.
+    pixel: u64,
+    pixel_key: u32,
+    sample: u64,
     dimension: u32,
 }
 
 impl ZSobolSampler {
-    /// The Sobol index of the current dimension: the Morton index with each base-4 digit permuted
-    /// by a hash of the digits above it and the dimension.
-    fn sample_index(&self) -> u64 {
-        let odd = self.layout.log2_spp & 1 == 1;
-        let dim_key = 0x5555_5555u64.wrapping_mul(self.dimension as u64);
-        let mut index = 0u64;
-        let last = u32::from(odd);
-        let mut i = self.layout.base4_digits;
-        while i > last {
-            i -= 1;
-            let shift = 2 * i - last;
-            let digit = (self.morton >> shift) & 3;
-            let higher = self.morton >> (shift + 2);
-            let p = ((mix64(higher ^ dim_key) >> 24) % 24) as usize;
-            let permuted = (PERMUTATIONS[p] >> (2 * digit)) & 3;
-            index |= (permuted as u64) << shift;
-        }
-        if odd {
-            // An odd power of two: the last "digit" is a single bit, flipped by a hash.
-            let bit = self.morton & 1;
-            index |= bit ^ (mix64((self.morton >> 1) ^ dim_key) & 1);
-        }
-        index
-    }
-
-    /// Per-dimension scramble seeds.
-    fn seeds(&self) -> (u32, u32) {
-        let h = mix64(self.layout.seed ^ mix64(self.dimension as u64 ^ 0x6a09_e667_f3bc_c909));
-        (h as u32, (h >> 32) as u32)
+    /// The Sobol index of the current dimension and the dimension's scramble seeds: the pixel part
+    /// and the sample number under a nested permutation drawn for (pixel, dimension).
+    #[inline]
+    fn index_and_seeds(&self) -> (u32, u32, u32) {
+        let h = mix64(self.seed ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let k = self.log2_spp;
+        let sample = if k == 0 {
+            0
+        } else {
+            // Owen-scrambling the sample number's top-aligned bits permutes it so that the
+            // samples sharing their higher bits stay together (nested), as a net needs.
+            let s = (self.sample as u32) << (32 - k);
+            (owen_scramble(s, (h >> 32) as u32 ^ self.pixel_key) >> (32 - k)) as u64
+        };
+        let index = (self.pixel | sample) as u32;
+        let s0 = h as u32;
+        let s1 = mix64(h) as u32;
+        (index, s0, s1)
     }
 
     /// A number in [0, 1) as 32-bit fixed point.
     #[inline]
     pub fn next_uniform_u32(&mut self) -> u32 {
-        let index = self.sample_index() as u32;
-        let (s, _) = self.seeds();
+        let (index, s0, _) = self.index_and_seeds();
         self.dimension += 1;
-        owen_scramble(sobol_0(index), s)
+        owen_scramble(sobol_0(index), s0)
     }
 
     /// A number in [0, 1).
@@ -205,8 +235,7 @@ impl ZSobolSampler {
     /// A point in [0, 1)².
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
-        let index = self.sample_index() as u32;
-        let (s0, s1) = self.seeds();
+        let (index, s0, s1) = self.index_and_seeds();
         self.dimension += 2;
         Vec2::new(
             to_f32(owen_scramble(sobol_0(index), s0)),
@@ -218,7 +247,8 @@ impl ZSobolSampler {
     /// sample and the dimension, not a Sobol value.
     #[inline]
     pub fn next_u32(&mut self) -> u32 {
-        let h = mix64(self.morton ^ mix64(self.layout.seed ^ ((self.dimension as u64) << 40)));
+        let h =
+            mix64((self.pixel | self.sample) ^ mix64(self.seed ^ ((self.dimension as u64) << 40)));
         self.dimension += 1;
         h as u32
     }
@@ -227,6 +257,21 @@ impl ZSobolSampler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sobol_1_tables_match_the_matrix() {
+        let mut r = crate::sampler::Sampler::new(4, 0, 0);
+        for _ in 0..1000 {
+            let a = r.next_u32();
+            let mut v = 0u32;
+            for (i, c) in SOBOL_1.iter().enumerate() {
+                if a & (1 << i) != 0 {
+                    v ^= c;
+                }
+            }
+            assert_eq!(sobol_1(a), v);
+        }
+    }
 
     #[test]
     fn permutations_are_the_24_distinct_ones() {

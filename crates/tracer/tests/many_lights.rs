@@ -75,9 +75,10 @@ fn hundred_thousand_point_lights_cost_about_one() {
     let one = scene(1);
     let many = scene(LIGHTS);
     assert_eq!(many.lights.len(), LIGHTS);
+    // Large enough that a render outlasts the scheduler's time slices on a loaded machine.
     let settings = RenderSettings {
-        width: 32,
-        height: 32,
+        width: 64,
+        height: 64,
         spp: 16,
         seed: 5,
         max_depth: 2,
@@ -95,10 +96,10 @@ fn hundred_thousand_point_lights_cost_about_one() {
         );
         (total, out.film)
     };
-    // Interleaved, fastest of five each: the machine may be loaded by other work.
+    // Interleaved, fastest of seven each: the machine may be loaded by other work.
     let (mut t1, mut tn) = (Duration::MAX, Duration::MAX);
     let (mut f1, mut fnn) = (None, None);
-    for _ in 0..5 {
+    for _ in 0..7 {
         let (t, f) = time(&one);
         t1 = t1.min(t);
         f1 = Some(f);
@@ -116,8 +117,8 @@ fn hundred_thousand_point_lights_cost_about_one() {
     // The same image in expectation: compare 4×4-pixel block means.
     let (a, b) = (f1.unwrap(), fnn.unwrap());
     let mut worst = 0.0f32;
-    for by in 0..8 {
-        for bx in 0..8 {
+    for by in 0..16 {
+        for bx in 0..16 {
             let (mut sa, mut sb) = (0.0f32, 0.0f32);
             for y in by * 4..by * 4 + 4 {
                 for x in bx * 4..bx * 4 + 4 {

@@ -118,6 +118,7 @@ fn lambertian_plane_converges_within_1e_3_per_pixel() {
 #[test]
 fn lambertian_plane_matches_closed_form_per_pixel() {
     let scene = plane_scene();
+    let half = 2.0f32;
     let (w, h, spp) = (32u32, 32u32, 16u32);
     let settings = RenderSettings {
         width: w,
