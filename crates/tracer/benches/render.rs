@@ -219,10 +219,11 @@ fn reference(case: &Case, refresh: bool) -> Vec<Vec3> {
         "{}-{}x{}-d{}-{}spp.exr",
         case.name, s.width, s.height, s.max_depth, ref_spp
     ));
-    if !refresh && let Ok((w, h, px)) = tracer::image_io::read_exr_rgb(&file) {
-        if (w as u32, h as u32) == (s.width, s.height) {
-            return px;
-        }
+    if !refresh
+        && let Ok((w, h, px)) = tracer::image_io::read_exr_rgb(&file)
+        && (w as u32, h as u32) == (s.width, s.height)
+    {
+        return px;
     }
     eprintln!(
         "{}: rendering the reference ({} spp, independent sampler) into {}",
