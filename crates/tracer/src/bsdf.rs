@@ -11,7 +11,7 @@
 use crate::btf_material::BtfBsdf;
 use crate::frame::Frame;
 use crate::microfacet::{Ggx, reflect};
-use crate::sampler::Sampler;
+use crate::sampler::PixelSampler;
 use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -60,12 +60,12 @@ pub trait Bxdf {
 pub struct VertexContext<'s> {
     /// Scattering events before this vertex (0: hit by a camera ray).
     pub depth: u32,
-    sampler: Option<&'s mut Sampler>,
+    sampler: Option<&'s mut PixelSampler>,
 }
 
 impl<'s> VertexContext<'s> {
     /// A vertex `depth` scattering events into the path whose stream is `sampler`.
-    pub fn new(depth: u32, sampler: &'s mut Sampler) -> VertexContext<'s> {
+    pub fn new(depth: u32, sampler: &'s mut PixelSampler) -> VertexContext<'s> {
         VertexContext {
             depth,
             sampler: Some(sampler),
