@@ -1,5 +1,6 @@
-//! `btf-trace roll DIR`: the BTF Roller analysis on its own (paper §3.3). It prints the chosen tile
-//! size, seam cost and time, caches the tile set where renders will find it, and writes a preview:
+//! `btf-trace roll DIR`: the BTF Roller analysis on its own (paper §3.3). It prints the sample's
+//! regularity class and lattices, what the synthesis does and why, the chosen tile size, seam
+//! costs, the repetition measure and time, caches the tile set where renders will find it, and writes a preview:
 //! one slice enlarged through the tile set beside plain repetition of the sample.
 
 use anyhow::{Context, Result};
@@ -81,6 +82,20 @@ pub fn run(args: &RollArgs) -> Result<()> {
             }
         }
     }
+    if !matches!(origin, TileOrigin::Identity) {
+        let l = &r.lattices;
+        println!("class: {} ({})", l.class.name(), l.explain());
+        let show =
+            |x: &Option<roller::Lattice>| x.as_ref().map_or("none".to_string(), |l| l.to_string());
+        println!(
+            "lattices: fine {}; strongest {}; motif {} ({} autocorrelation peaks)",
+            show(&l.fine),
+            show(&l.strongest),
+            show(&l.motif),
+            l.peaks
+        );
+        println!("synthesis: {}", r.synthesis);
+    }
     if !tiles.is_identity() {
         println!(
             "tile size {}×{} texels (searched {}..={}, {} sizes), {} source tiles → {} corner tiles",
@@ -97,8 +112,19 @@ pub fn run(args: &RollArgs) -> Result<()> {
             r.seam_cost, r.corner_seam_cost
         );
         if let (Some(px), Some(py)) = (r.period[0], r.period[1]) {
-            println!("detected period {px}×{py} texels");
+            println!("axis periods {px}×{py} texels");
         }
+    }
+    if !matches!(origin, TileOrigin::Identity) {
+        println!(
+            "result: cross-seam cost {:.3} (seams between different sources, per step, 1 = a natural neighbour step; \
+             0 = one source), repetition {:.3} (correlation of the enlarged texture at the {}×{} sample period; \
+             plain repetition = 1)",
+            r.corner_seam_cost,
+            r.repetition,
+            btf.width(),
+            btf.height()
+        );
     }
 
     let (l, v) = btf.frontal();

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::corner::CornerSet;
+use crate::lattice::{Lattice, LatticeReport, Regularity};
 use crate::search::{Placement, SizeResult, search_size_in};
 use crate::toroidal::overlap_for;
 use crate::{FeatureImage, MAX_TILES, MIN_TILE_SIZE, RollerError, TileSet};
@@ -38,6 +39,24 @@ pub struct AnalysisParams {
     pub seam_band: u32,
     /// Origins per size that get the exact cuts (after non-maximum suppression).
     pub candidates: u32,
+    /// How the detected lattices steer the synthesis ([`LatticeMode::Auto`] by default).
+    #[serde(default)]
+    pub lattice_mode: LatticeMode,
+}
+
+/// Whether synthesis follows the regularity analysis ([`crate::lattice`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LatticeMode {
+    /// Regular samples keep whole motifs (sources aligned to the motif lattice); others get
+    /// the Roller's search (which keeps whole periods of an axis-aligned lattice).
+    #[default]
+    Auto,
+    /// Ignore the lattices: the Roller's search for every sample (the behaviour before the
+    /// regularity analysis; for comparisons).
+    Free,
+    /// Align sources to the motif lattice, or else to the fine lattice, whatever the class
+    /// (for comparisons on near-regular samples).
+    Aligned,
 }
 
 impl Default for AnalysisParams {
@@ -49,6 +68,7 @@ impl Default for AnalysisParams {
             max_seam_ratio: 1.0,
             seam_band: 0,
             candidates: 24,
+            lattice_mode: LatticeMode::Auto,
         }
     }
 }
@@ -56,12 +76,18 @@ impl Default for AnalysisParams {
 /// Wall-clock time of the analysis phases, in seconds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct AnalysisTiming {
-    /// Neighbour difference and autocorrelation.
+    /// Neighbour difference and autocorrelation (axis statistics and the 2D lattices).
     pub bounds_s: f64,
+    /// Of which the 2D autocorrelation and lattice analysis.
+    #[serde(default)]
+    pub lattice_s: f64,
     /// Candidate search and toroidal cuts over all sizes tried.
     pub search_s: f64,
     /// Cross seams and tile maps.
     pub tiles_s: f64,
+    /// The repetition measure of the result.
+    #[serde(default)]
+    pub repetition_s: f64,
     /// Everything.
     pub total_s: f64,
 }
@@ -103,6 +129,16 @@ pub struct AnalysisReport {
     /// Tile sizes were multiples of this (the exact common period; 1 = any size).
     #[serde(default)]
     pub size_step: u32,
+    /// Regularity: class, fine and motif lattices ([`crate::lattice`]).
+    #[serde(default)]
+    pub lattices: LatticeReport,
+    /// What the synthesis does with this sample and why, in one sentence.
+    #[serde(default)]
+    pub synthesis: String,
+    /// Normalised correlation of the enlarged features at the sample period
+    /// ([`crate::repetition`]): 1 = plain repetition.
+    #[serde(default)]
+    pub repetition: f64,
     /// Wall-clock times.
     pub timing: AnalysisTiming,
 }
@@ -147,6 +183,9 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
     // need not be disjoint, so tiles may be as large as the sample.
     let (ax, ay) = crate::autocorr::axis_statistics(features);
     let toroidal = crate::wrap::is_seamless(features, [ax.period, ay.period]);
+    let lattice_start = Instant::now();
+    let lattices = crate::lattice::analyse_lattices(features, toroidal);
+    let lattice_s = lattice_start.elapsed().as_secs_f64();
     let max_size = if toroidal {
         w.min(h).max(max_tile_size(w, h, count))
     } else {
@@ -186,7 +225,86 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
     let search = |t: usize| search_size_in(features, t, count, candidates, gbar, &placement_for(t));
     let mut tried = 0u32;
     let min_size;
-    let chosen: SizeResult = if params.tile_size > 0 {
+    // Regular samples: sources aligned to the motif lattice (crate::motif).
+    let aligned_lattice: Option<Lattice> = match params.lattice_mode {
+        _ if params.tile_size > 0 => None,
+        LatticeMode::Free => None,
+        LatticeMode::Auto => lattices.motif.clone(),
+        LatticeMode::Aligned => lattices.motif.clone().or_else(|| {
+            lattices
+                .strongest
+                .clone()
+                .filter(|l| l.b.is_some() || toroidal)
+        }),
+    };
+    let mut aligned: Option<SizeResult> = None;
+    if let Some(lat) = &aligned_lattice {
+        let periods = lat.axis_periods(toroidal.then_some((w, h)));
+        // Fewer sources when the sample cannot hold `count` disjoint whole-motif regions.
+        for c in (1..=count).rev() {
+            let max_c = if toroidal {
+                w.min(h)
+            } else {
+                max_tile_size(w, h, c)
+            };
+            let mut next = crate::motif::motif_tile_size(periods, MOTIF_MIN_TILE, max_c);
+            let mut best: Option<SizeResult> = None;
+            while let Some(t) = next {
+                tried += 1;
+                if let Some(r) = crate::motif::aligned_search(
+                    features,
+                    lat,
+                    t,
+                    c,
+                    gbar,
+                    &placement_for(t),
+                    (w, h),
+                ) {
+                    let accept = r.score <= params.max_seam_ratio;
+                    if best.as_ref().is_none_or(|b| r.score < b.score) {
+                        best = Some(r);
+                    }
+                    if accept {
+                        break;
+                    }
+                }
+                next = crate::motif::motif_tile_size(periods, t + 1, max_c);
+            }
+            if best.is_some() {
+                aligned = best;
+                break;
+            }
+        }
+        if aligned.is_none() && toroidal && lattices.class == Regularity::Regular {
+            // No square tile of whole motifs fits (a non-square sample that is one motif):
+            // the sample itself is the pattern's exact repeat.
+            let mut set = TileSet::identity(w as u32, h as u32);
+            let r = set.report_mut();
+            r.toroidal = true;
+            r.neighbour_difference = gbar;
+            r.period = [ax.period.map(|p| p as u32), ay.period.map(|p| p as u32)];
+            r.correlation_length = [ax.correlation_length, ay.correlation_length];
+            r.synthesis = format!(
+                "plain repetition of the sample: it is regular, but no square tile of whole motifs fits it \
+                 (motif axis periods {:?}×{:?} texels), and the {w}×{h} sample is an exact repeat of the pattern",
+                periods[0], periods[1]
+            );
+            r.lattices = lattices;
+            r.repetition = 1.0;
+            r.timing = AnalysisTiming {
+                bounds_s,
+                lattice_s,
+                total_s: start.elapsed().as_secs_f64(),
+                ..Default::default()
+            };
+            return Ok(set);
+        }
+    }
+    let is_aligned = aligned.is_some();
+    let chosen: SizeResult = if let Some(r) = aligned {
+        min_size = r.size;
+        r
+    } else if params.tile_size > 0 {
         let t = params.tile_size as usize;
         if t < MIN_TILE_SIZE || t > max_size {
             return Err(RollerError::InvalidParams(format!(
@@ -259,12 +377,14 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         (t / 4).max(2)
     };
     let mut chosen = chosen;
+    // Aligned synthesis may find fewer distinct motif copies than sources asked for.
+    let count = chosen.tiles.len();
     if count >= 2
         && let Some(better) = crate::select::select_sources(
             features,
             &chosen.pool,
             count,
-            sizes.step,
+            if is_aligned { 1 } else { sizes.step },
             chosen.overlap,
             band,
             gbar,
@@ -347,14 +467,18 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         toroidal,
         size_step: sizes.step as u32,
         sizes_tried: tried,
+        synthesis: describe(&lattices, is_aligned, count, t, sizes.step),
+        lattices,
+        repetition: 0.0,
         timing: AnalysisTiming {
             bounds_s,
+            lattice_s,
             search_s,
             tiles_s,
-            total_s: start.elapsed().as_secs_f64(),
+            ..Default::default()
         },
     };
-    Ok(TileSet::from_parts(
+    let mut set = TileSet::from_parts(
         t as u32,
         t as u32,
         count as u32,
@@ -362,5 +486,55 @@ pub fn analyze(features: &FeatureImage, params: &AnalysisParams) -> Result<TileS
         (w as u32, h as u32),
         maps,
         report,
-    ))
+    );
+    let repetition_start = Instant::now();
+    let repetition = crate::repetition::repetition(&set, sample);
+    let r = set.report_mut();
+    r.repetition = repetition;
+    r.timing.repetition_s = repetition_start.elapsed().as_secs_f64();
+    r.timing.total_s = start.elapsed().as_secs_f64();
+    Ok(set)
+}
+
+/// Smallest tile side of an aligned synthesis: smaller tiles of tiny motifs only add seams.
+const MOTIF_MIN_TILE: usize = 16;
+
+/// What the synthesis does with this sample and why.
+fn describe(
+    lattices: &LatticeReport,
+    aligned: bool,
+    count: usize,
+    t: usize,
+    step: usize,
+) -> String {
+    match (lattices.class, aligned) {
+        (Regularity::Regular, true) if count == 1 => format!(
+            "repeats whole motifs: the sample is regular and one {t}-texel tile of whole motifs is its exact repeat \
+             (every motif-aligned source is the same copy), so the enlargement is the periodic pattern"
+        ),
+        (_, true) => format!(
+            "keeps whole motifs: {count} sources of {t} texels (whole motif cells), their origins differing by lattice \
+             vectors, so every seam switches between copies of the same motif texel and never cuts a motif; \
+             only the copies' fine detail is randomised"
+        ),
+        (Regularity::NearRegular, false) if step > 1 => format!(
+            "near-regular: tiles of whole {step}-texel periods and sources shifted by whole periods (refined by up \
+             to 2 texels), so the lattice phase carries across every seam while the cross seams hide the \
+             stochastic variation between cells"
+        ),
+        (Regularity::NearRegular, false) => {
+            "near-regular, but its lattice has no axis period the tiles could \
+             span: Roller synthesis as for a stochastic sample (the lattice phase is not kept)"
+                .to_string()
+        }
+        (Regularity::Regular, false) => format!(
+            "regular, but no tile of whole motifs fits {count} times into this sample that does not wrap: \
+             Roller synthesis of {t}-texel tiles, which may cut motifs (--btf-tiles 1 or 0 keeps them whole \
+             where the sample allows)"
+        ),
+        (_, false) => format!(
+            "stochastic: {count} double-toroidal sources from different parts of the sample in an aperiodic \
+             corner tiling, which breaks the repetition of the sample"
+        ),
+    }
 }

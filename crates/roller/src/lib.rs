@@ -54,7 +54,10 @@ pub mod eigen;
 mod error;
 pub mod feature;
 pub mod hash;
+pub mod lattice;
+pub mod motif;
 pub mod preview;
+pub mod repetition;
 pub mod seam;
 pub mod search;
 pub mod select;
@@ -62,9 +65,10 @@ pub mod tileset;
 pub mod toroidal;
 pub mod wrap;
 
-pub use analysis::{AnalysisParams, AnalysisReport, AnalysisTiming, analyze};
+pub use analysis::{AnalysisParams, AnalysisReport, AnalysisTiming, LatticeMode, analyze};
 pub use error::RollerError;
 pub use feature::FeatureImage;
+pub use lattice::{Lattice, LatticeReport, Regularity};
 pub use preview::{render_preview, render_repetition, side_by_side};
 pub use tileset::{TileSet, fingerprint};
 

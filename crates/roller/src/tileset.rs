@@ -9,8 +9,12 @@ use serde::{Deserialize, Serialize};
 use crate::hash::{corner_hash, pick, seed_key};
 use crate::{AnalysisParams, AnalysisReport, RollerError};
 
-/// Bump when the analysis or the file layout changes: old caches then stop matching.
-pub const FORMAT_VERSION: u32 = 2;
+/// Bump when the file layout changes: old files are then refused as corrupt (and rebuilt).
+pub const FORMAT_VERSION: u32 = 3;
+/// Bump when the analysis changes what it finds (3: regularity analysis, motif-aligned
+/// synthesis of regular samples). [`fingerprint`] covers it, so caches from an older analysis
+/// stop matching and are re-analysed.
+pub const ANALYSIS_VERSION: u32 = 3;
 const MAGIC: &[u8; 8] = b"BTFROLL\0";
 
 /// A complete tile set: the enlarged texture at integer texel (x, y) is the sample texel
@@ -40,11 +44,14 @@ pub struct TileSet {
 }
 
 /// Equal when they map every texel alike and report the same analysis; wall-clock timings
-/// are ignored, so two runs of a deterministic analysis compare equal.
+/// are ignored, so two runs of a deterministic analysis compare equal, and so is the
+/// repetition measure, which was taken on the tiling of the analysis seed (see
+/// [`TileSet::reseeded`]).
 impl PartialEq for TileSet {
     fn eq(&self, other: &Self) -> bool {
         let untimed = |r: &AnalysisReport| AnalysisReport {
             timing: Default::default(),
+            repetition: 0.0,
             ..r.clone()
         };
         self.tile_width == other.tile_width
@@ -167,7 +174,7 @@ impl TileSet {
 
     /// The same tiles with another corner hash seed, e.g. one per material instance, so that
     /// two surfaces using one analysis do not show the same tiling. The analysis itself does
-    /// not depend on the seed.
+    /// not depend on the seed; the report's repetition measure is the analysis seed's.
     pub fn reseeded(&self, seed: u64) -> TileSet {
         let mut set = self.clone();
         set.seed = seed;
@@ -439,16 +446,18 @@ fn tile_count(colours: u32) -> u64 {
 ///
 /// `dataset_id` should name everything about the features that the parameters do not: e.g.
 /// the dataset path and its manifest or file list, the slice subset and the component count.
-/// Includes [`FORMAT_VERSION`], so caches from an older analysis stop matching.
+/// Includes [`FORMAT_VERSION`] and [`ANALYSIS_VERSION`], so caches from an older analysis stop
+/// matching.
 pub fn fingerprint(dataset_id: &str, params: &AnalysisParams) -> u64 {
     let text = format!(
-        "roller v{FORMAT_VERSION}\ndataset {dataset_id}\ntiles {}\ntile_size {}\nseed {}\nmax_seam_ratio {:?}\nseam_band {}\ncandidates {}\n",
+        "roller v{FORMAT_VERSION} analysis {ANALYSIS_VERSION}\ndataset {dataset_id}\ntiles {}\ntile_size {}\nseed {}\nmax_seam_ratio {:?}\nseam_band {}\ncandidates {}\nlattice_mode {:?}\n",
         params.tiles,
         params.tile_size,
         params.seed,
         params.max_seam_ratio,
         params.seam_band,
         params.candidates,
+        params.lattice_mode,
     );
     crate::hash::fnv1a64(text.as_bytes())
 }

@@ -42,8 +42,13 @@ proptest! {
             Ok(set) => {
                 let (sw, sh) = set.sample_size();
                 prop_assert_eq!((sw as usize, sh as usize), (w, h));
-                let count = if tiles == 0 { 1 } else { (tiles as usize).pow(4) };
+                // A regular sample may have fewer motif copies than sources asked for.
+                prop_assert!(set.colours() <= tiles.max(1));
+                let count = if set.colours() == 1 { 1 } else { (set.colours() as usize).pow(4) };
                 prop_assert_eq!(set.tile_count(), count);
+                if set.colours() < tiles {
+                    prop_assert_eq!(set.report().lattices.class, roller::Regularity::Regular);
+                }
                 if tiles > 0 && tile_size > 0 {
                     prop_assert_eq!(set.tile_width(), tile_size);
                 }

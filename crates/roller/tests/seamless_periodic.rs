@@ -129,14 +129,27 @@ fn woven_sample_keeps_the_weave_phase_along_both_axes() {
         assert_eq!(r.period, [Some(16), Some(16)], "seed {seed}");
         assert_eq!(tiles.tile_width() % 16, 0);
         assert!(r.seam_cost < 0.2, "seed {seed}: q {}", r.seam_cost);
-        assert!(
-            phase_is_constant(&tiles, 16, true),
-            "seed {seed}: threads shift along x"
-        );
-        assert!(
-            phase_is_constant(&tiles, 16, false),
-            "seed {seed}: threads shift along y"
-        );
+        // The weave's lattice is the over/under checker: (8, 8) and (−8, 8), which holds the
+        // 16-texel periods. Sources are aligned to it, so every texel's offset from texel
+        // (−7, −3)'s differs from it by a lattice vector: the threads never shift.
+        let in_lattice =
+            |dx: i64, dy: i64| dx % 8 == 0 && dy % 8 == 0 && (dx / 8 - dy / 8) % 2 == 0;
+        let offset = |x: i64, y: i64| {
+            let (sx, sy) = tiles.lookup(x, y);
+            (sx as i64 - x, sy as i64 - y)
+        };
+        let o0 = offset(-7, -3);
+        let span = 5 * tiles.tile_width() as i64;
+        for y in -7..span {
+            for x in -7..span {
+                let o = offset(x, y);
+                assert!(
+                    in_lattice(o.0 - o0.0, o.1 - o0.1),
+                    "seed {seed}: threads shift at ({x}, {y}): {}",
+                    r.synthesis
+                );
+            }
+        }
     }
 }
 

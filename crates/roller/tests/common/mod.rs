@@ -1,6 +1,8 @@
 //! Small synthetic inputs for the roller tests.
 #![allow(dead_code)]
 
+pub mod motifs;
+
 use roller::FeatureImage;
 use roller::hash::mix64;
 
