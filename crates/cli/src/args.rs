@@ -34,6 +34,9 @@ pub enum Command {
     /// Join parts rendered with --crop/--tile into the full image (checks that they belong
     /// together and cover it exactly once).
     Merge(crate::merge::MergeArgs),
+    /// Render on a cluster: job scripts for a scheduler (Slurm), one task per frame × tile, and a
+    /// merge job after them.
+    Farm(crate::farm::FarmArgs),
 }
 
 pub use tracer::btf_params::{parse_bytes, parse_size};

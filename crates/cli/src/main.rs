@@ -5,6 +5,7 @@
 //! and exit with status 2.
 
 mod args;
+mod farm;
 mod info;
 mod memory;
 mod merge;
@@ -25,6 +26,7 @@ fn main() -> ExitCode {
             args::Command::Roll(a) => roll::run(&a),
             args::Command::Synth(a) => synth::run(&a),
             args::Command::Merge(a) => merge::run(&a),
+            args::Command::Farm(a) => farm::run(&a),
         },
         None => render::run(cli.render),
     };
