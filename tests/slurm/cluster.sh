@@ -34,7 +34,8 @@ done
 host=$(hostname -s)
 cpus=$(nproc)
 mem_mb=$(awk '/MemTotal/ {print int($2 / 1024 * 0.8)}' /proc/meminfo)
-port=${SLURM_TEST_PORT:-16817}
+# A random port pair unless given: CI runs of several checkouts on one machine must not meet.
+port=${SLURM_TEST_PORT:-$((20000 + RANDOM % 20000))}
 mkdir -p "$dir/state" "$dir/spool" "$dir/munge"
 chmod 700 "$dir/munge"
 
