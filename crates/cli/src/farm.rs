@@ -287,7 +287,7 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
         btf_caches: if r.btf.is_empty() && scene_data.btf_hints.is_empty() {
             0
         } else {
-            r.btf_cache
+            r.btf_cache.unwrap_or(512 << 20)
         },
         scene: MemoryEstimate::scene_bytes(scene),
     };
