@@ -25,6 +25,8 @@ pub struct Cli {
 /// Subcommands, each in its own file.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Factor a dataset of raw slices into a Bonn DFMF `.btf` file (randomized SVD, half precision).
+    Compress(crate::compress::CompressArgs),
     /// Describe a BTF dataset: directions, slice size, encoding, sizes on disk and decoded.
     Info(crate::info::InfoArgs),
     /// Run the BTF Roller analysis and write a preview of the enlarged texture.

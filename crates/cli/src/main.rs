@@ -1,10 +1,11 @@
 //! `btf-trace`: render glTF 2.0 scenes with measured BTF materials.
 //!
 //! `btf-trace SCENE [options]` renders (see `args.rs` for the options); other verbs are
-//! subcommands (`info`, `roll`, `synth`, `merge` — added in their own files). Errors print one `error:` line
+//! subcommands (`compress`, `info`, `roll`, `synth`, `merge` — added in their own files). Errors print one `error:` line
 //! and exit with status 2.
 
 mod args;
+mod compress;
 mod farm;
 mod info;
 mod memory;
@@ -22,6 +23,7 @@ fn main() -> ExitCode {
     let cli = args::Cli::parse();
     let result = match cli.command {
         Some(command) => match command {
+            args::Command::Compress(a) => compress::run(&a),
             args::Command::Info(a) => info::run(&a),
             args::Command::Roll(a) => roll::run(&a),
             args::Command::Synth(a) => synth::run(&a),
