@@ -39,7 +39,7 @@ mod ubo2003;
 pub mod ubo2014;
 
 pub use cache::{CacheStats, Guard, SliceCache, pin};
-pub use compress::{ColorModel, CompressOptions, CompressReport, Rank, compress};
+pub use compress::{CompressOptions, CompressReport, Rank, compress};
 pub use convention::AzimuthConvention;
 pub use dataset::{SliceSource, Ubo2003Folder, open};
 pub use directions::{DirectionInterpolator, DirectionSet, Interpolation, Weights3, combine};

@@ -2,7 +2,8 @@
 //! (`btf::compress`): a few MB that stay resident instead of a slice cache.
 
 use anyhow::{Context, Result, bail};
-use btf::{ColorModel, CompressOptions, Rank};
+use btf::compress::ColorModel;
+use btf::{CompressOptions, Rank};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
