@@ -109,6 +109,16 @@ pub enum ProgressArg {
     None,
 }
 
+/// `--bvh-update`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BvhUpdateArg {
+    /// Refit the first frame's BVH to the moved triangles (fast; the tree keeps the first frame's
+    /// shape).
+    Refit,
+    /// Build the BVH anew for every frame in which geometry moved.
+    Rebuild,
+}
+
 /// `btf-trace SCENE [options]`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -207,6 +217,39 @@ pub struct RenderArgs {
     /// the pixel and the sample number (the same image at any thread count or crop).
     #[arg(long, value_enum, default_value_t = SamplerArg::Sobol)]
     pub sampler: SamplerArg,
+    /// Render animation frame F, at time F / --fps seconds [default: the rest pose]. A `#` run in
+    /// the output name becomes the frame number (`-o out_####.exr`).
+    #[arg(
+        long,
+        value_name = "F",
+        conflicts_with = "frames",
+        allow_negative_numbers = true
+    )]
+    pub frame: Option<i32>,
+    /// Render frames FIRST..LAST (both included), loading the scene once; each frame goes to the
+    /// output name with its `#` run replaced (`out_####.exr`; without `#`, `_####` is added).
+    #[arg(long, value_name = "A..B", allow_hyphen_values = true, value_parser = crate::frames::parse_frames)]
+    pub frames: Option<crate::frames::FrameRange>,
+    /// Frames per second: frame F shows the animation at F / fps seconds.
+    #[arg(long, value_name = "N", default_value_t = 24.0, value_parser = parse_fps)]
+    pub fps: f64,
+    /// The glTF animation to play, by name or index [default: all of the file's animations].
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// How a sequence updates the BVH in frames where geometry moved (frames where only cameras
+    /// and lights move reuse it as it is).
+    #[arg(long = "bvh-update", value_enum, default_value = "refit")]
+    pub bvh_update: BvhUpdateArg,
+}
+
+/// Parses `--fps`: a positive, finite number.
+pub fn parse_fps(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(v),
+        _ => Err(format!(
+            "{s}: frames per second must be a positive number, e.g. 24 or 29.97"
+        )),
+    }
 }
 
 #[cfg(test)]
@@ -312,6 +355,36 @@ mod tests {
         assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--tile", "3/2"]).is_err());
         let c = Cli::try_parse_from(["btf-trace", "merge", "a.exr", "b.exr", "-o", "f.exr"]);
         assert!(c.unwrap().command.is_some());
+    }
+
+    #[test]
+    fn animation_flags() {
+        let c = Cli::try_parse_from([
+            "btf-trace",
+            "s.gltf",
+            "--frames",
+            "1..24",
+            "--fps",
+            "30",
+            "--animation",
+            "Walk",
+        ])
+        .unwrap();
+        assert_eq!(c.render.frames.map(|f| f.frames().count()), Some(24));
+        assert_eq!(c.render.fps, 30.0);
+        assert_eq!(c.render.animation.as_deref(), Some("Walk"));
+        let c = Cli::try_parse_from(["btf-trace", "s.gltf", "--frame", "-5"]).unwrap();
+        assert_eq!(c.render.frame, Some(-5));
+        assert_eq!(c.render.fps, 24.0);
+        let c = Cli::try_parse_from(["btf-trace", "s.gltf", "--frames", "-5..-1"]).unwrap();
+        assert_eq!(c.render.frames.map(|f| f.first), Some(-5));
+        assert!(
+            Cli::try_parse_from(["btf-trace", "s.gltf", "--frame", "1", "--frames", "1..2"])
+                .is_err()
+        );
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--fps", "0"]).is_err());
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--fps", "nan"]).is_err());
+        assert!(Cli::try_parse_from(["btf-trace", "s.gltf", "--frames", "9..1"]).is_err());
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! A task asks for the cores `--threads` gives and the memory the render's own estimate gives
 //! for one tile (film, BTF cache budget, scene) plus a margin.
 
+use crate::frames::{FrameRange, frame_path, has_pattern, parse_frames};
 use crate::memory::{MemoryEstimate, human_bytes};
 use anyhow::{Context, Result, bail};
 use clap::Parser as _;
@@ -60,7 +61,7 @@ pub struct SlurmArgs {
 struct FarmOptions {
     tiles: u32,
     out: Option<PathBuf>,
-    frames: Option<(i32, i32)>,
+    frames: Option<FrameRange>,
     submit: bool,
     partition: Option<String>,
     time: Option<String>,
@@ -98,7 +99,10 @@ fn split_options(args: &[String]) -> Result<(FarmOptions, Vec<String>)> {
                 })?;
             }
             "--out" => farm.out = Some(PathBuf::from(value(name)?)),
-            "--frames" => farm.frames = Some(parse_frames(&value(name)?)?),
+            "--frames" => {
+                let v = value(name)?;
+                farm.frames = Some(parse_frames(&v).map_err(|e| anyhow::anyhow!("--frames {e}"))?);
+            }
             "--partition" => farm.partition = Some(value(name)?),
             "--time" => farm.time = Some(value(name)?),
             "--tile" | "--crop" => {
@@ -112,19 +116,6 @@ fn split_options(args: &[String]) -> Result<(FarmOptions, Vec<String>)> {
         }
     }
     Ok((farm, render))
-}
-
-/// `A..B` (both included) or `A`.
-fn parse_frames(s: &str) -> Result<(i32, i32)> {
-    let num = |p: &str| p.trim().parse::<i32>().ok();
-    let r = match s.split_once("..") {
-        Some((a, b)) => num(a).zip(num(b.strip_prefix('=').unwrap_or(b))),
-        None => num(s).map(|f| (f, f)),
-    };
-    match r {
-        Some((a, b)) if a <= b => Ok((a, b)),
-        _ => bail!("--frames {s}: write FIRST..LAST (both included), e.g. 1..24"),
-    }
 }
 
 /// Runs `btf-trace farm ...`.
@@ -180,21 +171,6 @@ fn take_output(options: &[String], frames: bool) -> Result<(Vec<String>, PathBuf
     Ok((rest, pattern))
 }
 
-/// The file of `frame`: the last run of `#` in the name becomes the frame number, zero-padded to
-/// the run's length (`shot_####.exr`, 7 → `shot_0007.exr`), as in Blender.
-fn frame_path(pattern: &Path, frame: i32) -> PathBuf {
-    let name = pattern
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let Some(end) = name.rfind('#').map(|e| e + 1) else {
-        return pattern.to_path_buf();
-    };
-    let start = name[..end].trim_end_matches('#').len();
-    let width = end - start;
-    pattern.with_file_name(format!("{}{frame:0width$}{}", &name[..start], &name[end..]))
-}
-
 /// `s` quoted for bash.
 fn sh(s: &str) -> String {
     if !s.is_empty()
@@ -238,19 +214,14 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
     // -o names the merged frames inside --out; the tasks get their own -o.
     let (options, pattern) = take_output(&options, farm.frames.is_some())?;
     let frames: Vec<Option<i32>> = match farm.frames {
-        Some((a, b)) => (a..=b).map(Some).collect(),
+        Some(r) => r.frames().map(Some).collect(),
         None => vec![None],
     };
-    if frames.len() > 1 && !pattern.to_string_lossy().contains('#') {
+    if frames.len() > 1 && !has_pattern(&pattern) {
         bail!(
             "-o {}: several frames need a frame pattern such as shot_####.exr",
             pattern.display()
         );
-    }
-    if farm.frames.is_some()
-        && crate::args::Cli::try_parse_from(["btf-trace", "s.gltf", "--frame", "1"]).is_err()
-    {
-        bail!("--frames: this btf-trace cannot render animation frames (--frame F) yet");
     }
     let tasks = frames.len() as u64 * farm.tiles as u64;
     if tasks > 1_000_000 {
@@ -491,7 +462,7 @@ mod tests {
         let (farm, render) = split_options(&args).unwrap();
         assert_eq!(
             (farm.tiles, farm.frames, farm.submit),
-            (2, Some((1, 2)), true)
+            (2, Some(FrameRange { first: 1, last: 2 }), true)
         );
         assert_eq!(farm.out, Some(PathBuf::from("e")));
         let (rest, pattern) = take_output(&render, true).unwrap();
@@ -503,14 +474,6 @@ mod tests {
         assert!(split_options(&v("s.gltf --tiles 0")).is_err());
         assert!(split_options(&v("s.gltf --frames 3..1")).is_err());
         assert!(split_options(&v("s.gltf --out")).is_err());
-        assert_eq!(
-            frame_path(Path::new("d/shot_####.exr"), 7),
-            PathBuf::from("d/shot_0007.exr")
-        );
-        assert_eq!(
-            frame_path(Path::new("f_#.exr"), 12),
-            PathBuf::from("f_12.exr")
-        );
     }
 
     #[test]

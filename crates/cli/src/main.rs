@@ -7,6 +7,7 @@
 mod args;
 mod compress;
 mod farm;
+mod frames;
 mod info;
 mod memory;
 mod merge;

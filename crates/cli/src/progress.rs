@@ -38,13 +38,13 @@ pub enum Progress {
 }
 
 impl Progress {
-    /// Starts reporting a render of `total` samples; in JSON mode writes the `start` line.
+    /// Starts reporting a render (or a sequence of frames) of `total` samples; in JSON mode writes the `start` line.
     pub fn start(arg: ProgressArg, total: u64, fields: Value) -> Progress {
         let bar = || {
             let pb = ProgressBar::new(total);
             pb.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] [{wide_bar}] {percent}% ETA {eta}",
+                    "{spinner} [{elapsed_precise}] {msg}[{wide_bar}] {percent}% ETA {eta}",
                 )
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
@@ -103,6 +103,21 @@ impl Progress {
                     }));
                 }
             }
+        }
+    }
+
+    /// Shows `message` before the bar (a sequence's current frame); nothing in other modes.
+    pub fn set_message(&self, message: String) {
+        if let Progress::Bar(pb) = self {
+            pb.set_message(message);
+        }
+    }
+
+    /// Prints a summary line on stdout, above the bar when there is one.
+    pub fn println(&self, line: &str) {
+        match self {
+            Progress::Bar(pb) => pb.println(line),
+            _ => println!("{line}"),
         }
     }
 

@@ -1,6 +1,9 @@
 //! The render command: load, render with a progress bar, write, summarise.
 
-use crate::args::{AovArg, FilterArg, IndirectArg, InterpArg, RenderArgs, SamplerArg};
+use crate::args::{
+    AovArg, BvhUpdateArg, FilterArg, IndirectArg, InterpArg, RenderArgs, SamplerArg,
+};
+use crate::frames::{frame_path, sequence_pattern};
 use crate::memory::{MemoryEstimate, available_bytes, human_bytes};
 use crate::progress::{Progress, json_line};
 use anyhow::{Context, Result, bail};
@@ -10,6 +13,9 @@ use serde_json::json;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use tracer::accel::Accel;
+use tracer::animation::AnimationSelect;
 use tracer::aov::{Aov, render_aov};
 use tracer::btf_assign::{BtfSettings, assign_btfs, total_budget};
 use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
@@ -17,6 +23,8 @@ use tracer::btf_params::BtfParams;
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
 use tracer::image_io::{OutputFormat, read_exr_rgb, write_image, write_image_part};
+use tracer::pose::{PoseChange, PoseState};
+use tracer::refit::RefitAccel;
 use tracer::render::select_camera;
 use tracer::{CameraSelect, RenderSettings, Scene};
 
@@ -106,8 +114,26 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let Some(scene_path) = args.scene.as_deref() else {
         bail!("no scene given: btf-trace SCENE.gltf|.glb [options] (see --help)");
     };
+    // The frames to render: `None` is the rest pose (no --frame/--frames).
+    let frames: Vec<Option<i32>> = match (args.frame, args.frames) {
+        (Some(f), _) => vec![Some(f)],
+        (None, Some(r)) => r.frames().map(Some).collect(),
+        (None, None) => vec![None],
+    };
+    let output_pattern = if frames.len() > 1 {
+        sequence_pattern(&args.output)
+    } else {
+        args.output.clone()
+    };
+    let output_of = |frame: Option<i32>| match frame {
+        Some(f) => frame_path(&output_pattern, f),
+        None => output_pattern.clone(),
+    };
+    if args.animation.is_some() && frames == [None] {
+        bail!("--animation picks what --frame F or --frames A..B play; give one of them");
+    }
     // Check the output and options before spending time on loading and rendering.
-    check_output(&args.output)?;
+    check_output(&output_of(frames[0]))?;
     if args.spp > MAX_SPP {
         bail!(
             "--spp {}: more than {MAX_SPP} samples per pixel is not a render that ends; use fewer",
@@ -122,6 +148,43 @@ pub fn run(args: RenderArgs) -> Result<()> {
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", scene_path.display());
     }
+    let rig = scene.rig.clone();
+    let animations = match &rig {
+        Some(rig) => AnimationSelect::parse_opt(args.animation.as_deref())
+            .resolve(&rig.animations, scene_path)?,
+        None => {
+            if let Some(a) = &args.animation {
+                bail!(
+                    "--animation {a}: {} has no animations",
+                    scene_path.display()
+                );
+            }
+            Vec::new()
+        }
+    };
+    let mut pose_state = rig.as_ref().map(|r| PoseState::rest(r));
+    match (&rig, frames[0]) {
+        (Some(r), None) => eprintln!(
+            "note: {} has {} animation(s); rendering its rest pose (give --frame F or --frames A..B to animate)",
+            scene_path.display(),
+            r.animations.len()
+        ),
+        (None, Some(_)) => eprintln!(
+            "note: {} has no animations: every frame shows the same scene",
+            scene_path.display()
+        ),
+        _ => {}
+    }
+    // Poses the scene at a frame; what moved.
+    let mut pose = |scene: &mut Scene, frame: Option<i32>| -> PoseChange {
+        match (&rig, frame, pose_state.as_mut()) {
+            (Some(rig), Some(f), Some(state)) => {
+                rig.pose(scene, &animations, (f as f64 / args.fps) as f32, state)
+            }
+            _ => PoseChange::default(),
+        }
+    };
+    pose(&mut scene, frames[0]);
     let environment = match env {
         Some(e) => e,
         None if scene_has_light(&scene) => Environment::default(),
@@ -148,28 +211,40 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
 
     let crop = crate::split::resolve_crop(&args, args.width, height)?;
-    // EXR files record what they are, so that parts can be merged and finished ones skipped.
-    let info = if OutputFormat::from_path(&args.output)? == OutputFormat::Exr {
+    // EXR files record what they are (scene, settings, frame, crop), so that parts can be merged
+    // and finished ones skipped.
+    let info = if OutputFormat::from_path(&output_pattern)? == OutputFormat::Exr {
         Some(crate::split::part_info(
             &args, scene_path, height, crop, None,
         )?)
     } else {
         None
     };
+    let info_of = |frame: Option<i32>, complete: bool| {
+        info.as_ref().map(|i| tracer::part::PartInfo {
+            frame: frame.map(i64::from),
+            complete,
+            ..i.clone()
+        })
+    };
+    // Frames whose output already holds this complete render (--skip-complete).
+    let mut skip = vec![false; frames.len()];
     if args.skip_complete {
-        match &info {
-            Some(i) if crate::split::already_complete(&args.output, i) => {
+        if info.is_none() {
+            bail!("--skip-complete needs an .exr output (PNG files record nothing to compare)");
+        }
+        for (k, &f) in frames.iter().enumerate() {
+            let want = info_of(f, true).expect("EXR output");
+            skip[k] = crate::split::already_complete(&output_of(f), &want);
+        }
+        if skip.iter().all(|&s| s) {
+            for &f in &frames {
                 println!(
-                    "{}: already complete (crop {}), skipped",
-                    args.output.display(),
-                    crop
+                    "{}: already complete (crop {crop}), skipped",
+                    output_of(f).display()
                 );
-                return Ok(());
             }
-            Some(_) => {}
-            None => {
-                bail!("--skip-complete needs an .exr output (PNG files record nothing to compare)")
-            }
+            return Ok(());
         }
     }
 
@@ -270,22 +345,34 @@ pub fn run(args: RenderArgs) -> Result<()> {
             AovArg::Normal => Aov::Normal,
             AovArg::Albedo => Aov::Albedo,
         };
-        for (suffix, film) in render_aov(&scene, &settings, which)? {
-            let out = with_suffix(&args.output, &suffix);
-            write_image(&film, &out)
-                .with_context(|| format!("could not save {}", out.display()))?;
-            println!(
-                "{}: {:?} AOV {}x{}",
-                out.display(),
-                aov,
-                settings.width,
-                settings.height
-            );
+        for (k, &frame) in frames.iter().enumerate() {
+            if k > 0 {
+                pose(&mut scene, frame);
+            }
+            for (suffix, film) in render_aov(&scene, &settings, which)? {
+                let out = with_suffix(&output_of(frame), &suffix);
+                write_image(&film, &out)
+                    .with_context(|| format!("could not save {}", out.display()))?;
+                println!(
+                    "{}: {:?} AOV {}x{}",
+                    out.display(),
+                    aov,
+                    settings.width,
+                    settings.height
+                );
+            }
         }
         return Ok(());
     }
 
-    let total = crop.width() as u64 * crop.height() as u64 * settings.spp as u64;
+    // One progress report over every frame's samples.
+    let per_frame = crop.area() * settings.spp as u64;
+    let total = per_frame * frames.len() as u64;
+    let part = if crop == tracer::part::Crop::full(settings.width, settings.height) {
+        String::new()
+    } else {
+        format!(" (crop {crop})")
+    };
     let bar = Progress::start(
         args.progress,
         total,
@@ -293,63 +380,126 @@ pub fn run(args: RenderArgs) -> Result<()> {
             "width": settings.width,
             "height": settings.height,
             "spp": settings.spp,
-            "output": args.output.display().to_string(),
+            "frames": frames.len(),
+            "output": output_pattern.display().to_string(),
         }),
     );
-    let progress = |done: u64, total: u64| bar.update(done, total);
-    let rendered = tracer::render(&scene, &settings, &progress)?;
-    bar.finish();
-    // A slice that failed to decode mid-render (a corrupt file the validation could not see)
-    // makes the image wrong: say which, and keep any earlier output untouched.
-    for a in &assigned {
-        if let Some(e) = a.material.take_error() {
-            bail!("{e} (while rendering; nothing was written)");
+    let sequence_start = Instant::now();
+    let (mut pose_time, mut bvh_time) = (Duration::ZERO, Duration::ZERO);
+    // A sequence keeps its BVH between frames: reused while no triangle moves, else refitted or
+    // rebuilt (--bvh-update).
+    let keep_bvh = frames.len() > 1 && rig.is_some();
+    let mut bvh: Option<(RefitAccel, Accel)> = None;
+    for (k, &frame) in frames.iter().enumerate() {
+        let change = if k > 0 {
+            let t = Instant::now();
+            let c = pose(&mut scene, frame);
+            pose_time += t.elapsed();
+            c
+        } else {
+            PoseChange::default()
+        };
+        let output = output_of(frame);
+        if skip[k] {
+            bar.println(&format!(
+                "{}: already complete (crop {crop}), skipped",
+                output.display()
+            ));
+            continue;
         }
-    }
-    let info = info.map(|i| tracer::part::PartInfo {
-        complete: !rendered.interrupted,
-        ..i
-    });
-    write_image_part(&rendered.film, &args.output, info.as_ref())
-        .with_context(|| format!("rendered, but could not save {}", args.output.display()))?;
-    let s = &rendered.stats;
-    let secs = s.render_time.as_secs_f64().max(1e-9);
-    if bar.is_json() {
-        let btfs: Vec<_> = assigned
-            .iter()
-            .map(|a| {
-                let st = a.material.btf.stats();
-                json!({
-                    "dataset": a.material.dir.display().to_string(),
-                    "materials": a.slots,
-                    "evaluations": a.material.eval_time().1,
-                    "lookups": st.lookups,
-                    "hits": st.hits,
-                    "misses": st.misses,
-                    "bytes_decoded": st.bytes_decoded,
-                    "budget": st.budget_bytes,
+        if keep_bvh {
+            let t = Instant::now();
+            match &mut bvh {
+                None => bvh = Some(RefitAccel::from_scene(&scene)),
+                Some((refit, accel)) if change.triangles > 0 => {
+                    *accel = match args.bvh_update {
+                        BvhUpdateArg::Refit => refit.refit_scene(&scene),
+                        BvhUpdateArg::Rebuild => Accel::from_scene(&scene),
+                    }
+                }
+                Some(_) => {}
+            }
+            bvh_time += t.elapsed();
+        }
+        if let (true, Some(f)) = (frames.len() > 1, frame) {
+            bar.set_message(format!("frame {f} ({}/{}) ", k + 1, frames.len()));
+        }
+        let base = k as u64 * per_frame;
+        let progress = |done: u64, _frame_total: u64| bar.update(base + done, total);
+        let rendered = match &bvh {
+            Some((_, accel)) => tracer::render_with_accel(&scene, accel, &settings, &progress)?,
+            None => tracer::render(&scene, &settings, &progress)?,
+        };
+        // A slice that failed to decode mid-render (a corrupt file the validation could not see)
+        // makes the image wrong: say which, and keep any earlier output untouched.
+        for a in &assigned {
+            if let Some(e) = a.material.take_error() {
+                bar.finish();
+                bail!(
+                    "{e} (while rendering {}; nothing was written for it)",
+                    output.display()
+                );
+            }
+        }
+        let record = info_of(frame, !rendered.interrupted);
+        write_image_part(&rendered.film, &output, record.as_ref())
+            .with_context(|| format!("rendered, but could not save {}", output.display()))?;
+        let s = &rendered.stats;
+        let secs = s.render_time.as_secs_f64().max(1e-9);
+        if bar.is_json() {
+            let btfs: Vec<_> = assigned
+                .iter()
+                .map(|a| {
+                    let st = a.material.btf.stats();
+                    json!({
+                        "dataset": a.material.dir.display().to_string(),
+                        "materials": a.slots,
+                        "evaluations": a.material.eval_time().1,
+                        "lookups": st.lookups,
+                        "hits": st.hits,
+                        "misses": st.misses,
+                        "bytes_decoded": st.bytes_decoded,
+                        "budget": st.budget_bytes,
+                    })
                 })
-            })
-            .collect();
-        json_line(&json!({
-            "event": "done",
-            "output": args.output.display().to_string(),
-            "interrupted": rendered.interrupted,
-            "seconds": secs,
-            "samples": s.samples,
-            "btf": btfs,
-        }));
-    }
-    if rendered.interrupted {
-        let min = rendered.sample_counts.iter().min().copied().unwrap_or(0);
-        let max = rendered.sample_counts.iter().max().copied().unwrap_or(0);
-        bail!(
-            "interrupted after {:.1} s: wrote the image so far to {} ({min}–{max} of {} samples per pixel, each pixel averaged over its own)",
+                .collect();
+            // One `done` line per frame written (a sequence's BTF counts are running totals).
+            json_line(&json!({
+                "event": "done",
+                "output": output.display().to_string(),
+                "frame": frame,
+                "interrupted": rendered.interrupted,
+                "seconds": secs,
+                "samples": s.samples,
+                "btf": btfs,
+            }));
+        }
+        if rendered.interrupted {
+            bar.finish();
+            let min = rendered.sample_counts.iter().min().copied().unwrap_or(0);
+            let max = rendered.sample_counts.iter().max().copied().unwrap_or(0);
+            bail!(
+                "interrupted after {:.1} s: wrote the image so far to {} ({min}–{max} of {} samples per pixel, each pixel averaged over its own)",
+                secs,
+                output.display(),
+                settings.spp
+            );
+        }
+        bar.println(&format!(
+            "{}: {}x{}{part} at {} spp in {:.2} s (+{:.2} s setup, {} threads): {:.2} M samples/s, {:.2} M rays/s, camera {}",
+            output.display(),
+            settings.width,
+            settings.height,
+            settings.spp,
             secs,
-            args.output.display(),
-            settings.spp
-        );
+            s.setup_time.as_secs_f64(),
+            s.threads,
+            s.samples as f64 / secs / 1e6,
+            s.rays() as f64 / secs / 1e6,
+            rendered.camera.name.as_deref().unwrap_or("unnamed"),
+        ));
     }
+    bar.finish();
     for a in &assigned {
         let st = a.material.btf.stats();
         let (t, calls) = a.material.eval_time();
@@ -360,24 +510,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
             t.as_secs_f64(),
         );
     }
-    let part = if crop == tracer::part::Crop::full(settings.width, settings.height) {
-        String::new()
-    } else {
-        format!(" (crop {crop})")
-    };
-    println!(
-        "{}: {}x{}{part} at {} spp in {:.2} s (+{:.2} s setup, {} threads): {:.2} M samples/s, {:.2} M rays/s, camera {}",
-        args.output.display(),
-        settings.width,
-        settings.height,
-        settings.spp,
-        secs,
-        s.setup_time.as_secs_f64(),
-        s.threads,
-        s.samples as f64 / secs / 1e6,
-        s.rays() as f64 / secs / 1e6,
-        rendered.camera.name.as_deref().unwrap_or("unnamed"),
-    );
+    if frames.len() > 1 {
+        println!(
+            "{} frames in {:.2} s ({:.3} s posing, {:.3} s BVH updates by {:?}), scene and BTF data loaded once",
+            frames.len(),
+            sequence_start.elapsed().as_secs_f64(),
+            pose_time.as_secs_f64(),
+            bvh_time.as_secs_f64(),
+            args.bvh_update
+        );
+    }
     Ok(())
 }
 

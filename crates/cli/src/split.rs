@@ -45,7 +45,7 @@ pub fn settings_line(args: &RenderArgs, height: u32) -> String {
     format!(
         "width={} height={height} spp={} seed={} max-depth={} camera={} env={} btf=[{}] \
          btf-cache={} btf-tiles={} btf-tile-size={} btf-size={} btf-interp={:?} btf-filter={:?} \
-         btf-indirect={:?} preview={} smooth={} aov={:?} pixel-jitter={} sampler={:?}",
+         btf-indirect={:?} preview={} smooth={} aov={:?} pixel-jitter={} sampler={:?} fps={} animation={}",
         args.width,
         args.spp,
         args.seed,
@@ -66,6 +66,8 @@ pub fn settings_line(args: &RenderArgs, height: u32) -> String {
         args.aov,
         !args.no_pixel_jitter,
         args.sampler,
+        args.fps,
+        args.animation.as_deref().unwrap_or("all"),
     )
 }
 

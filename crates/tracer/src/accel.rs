@@ -75,6 +75,11 @@ impl Accel {
             BvhBuildParams::medium_build(),
             &mut Duration::default(),
         );
+        Accel::from_cwbvh(bvh, &ob)
+    }
+
+    /// The accelerator over a CWBVH built from `ob` (see [`crate::refit`]).
+    pub(crate) fn from_cwbvh(bvh: CwBvh, ob: &[ObTriangle]) -> Accel {
         let tris = bvh
             .primitive_indices
             .iter()

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod animation;
 pub mod aov;
 pub mod bsdf;
 pub mod btf_assign;
@@ -32,6 +33,8 @@ pub mod loader;
 pub mod material;
 pub mod microfacet;
 pub mod part;
+pub mod pose;
+pub mod refit;
 pub mod render;
 pub mod sampler;
 pub mod sampling;
@@ -40,5 +43,5 @@ pub mod sobol;
 pub mod texture;
 
 pub use error::TracerError;
-pub use render::{CameraSelect, RenderSettings, RenderStats, Rendered, render};
+pub use render::{CameraSelect, RenderSettings, RenderStats, Rendered, render, render_with_accel};
 pub use scene::Scene;

@@ -137,6 +137,9 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         ))
     })?;
     let images = load_images(&doc, base, &buffers, path)?;
+    let mut animation_warnings = Vec::new();
+    let animations =
+        crate::animation::read_animations(&doc, &buffers, path, &mut animation_warnings)?;
 
     let mut b = SceneBuilder::new(path);
     for img in images {
@@ -174,6 +177,8 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         doc: &doc,
         path,
         error: None,
+        node_path: Vec::new(),
+        rig: (!animations.is_empty()).then(crate::pose::RigBuilder::default),
     };
     for node in scene.nodes() {
         ctx.visit(&node, Mat4::IDENTITY, 0);
@@ -181,12 +186,13 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
     if let Some(e) = ctx.error {
         return Err(e);
     }
+    let rig = ctx.rig.take();
     let mut scene = ctx.builder.build();
     scene.btf_cache = shared_budget;
-    if doc.animations().next().is_some() {
-        scene
-            .warnings
-            .push("animations are ignored (the scene is rendered in its rest pose)".into());
+    scene.warnings.append(&mut animation_warnings);
+    if let Some(rig) = rig {
+        let rig = rig.finish(crate::pose::rest_nodes(&doc), animations, &mut scene);
+        scene.rig = Some(std::sync::Arc::new(rig));
     }
     if doc.skins().next().is_some() {
         scene
@@ -510,6 +516,10 @@ struct LoadCtx<'a> {
     path: &'a Path,
     /// The first corruption found (NaN positions, indices out of range): loading fails with it.
     error: Option<TracerError>,
+    /// Node indices from the scene root to the node being visited.
+    node_path: Vec<u32>,
+    /// Where each node's content went, for posing animation frames (animated files only).
+    rig: Option<crate::pose::RigBuilder>,
 }
 
 /// Node hierarchies deeper than this are cyclic or broken.
@@ -537,12 +547,21 @@ impl LoadCtx<'_> {
             ),
         };
         let world = parent * local;
+        self.node_path.push(node.index() as u32);
         if let Some(mesh) = node.mesh() {
+            let (v0, t0) = (self.builder.vertex_count(), self.builder.triangle_count());
             for prim in mesh.primitives() {
                 self.add_primitive(&mesh, &prim, world);
             }
+            let target = crate::pose::Target::Mesh {
+                vertices: v0 as u32..self.builder.vertex_count() as u32,
+                triangles: t0 as u32..self.builder.triangle_count() as u32,
+            };
+            self.bind(world, target);
         }
         if let Some(cam) = node.camera() {
+            let target = crate::pose::Target::Camera(self.builder.camera_count() as u32);
+            self.bind(world, target);
             let projection = match cam.projection() {
                 gltf::camera::Projection::Perspective(p) => Projection::Perspective {
                     yfov: p.yfov(),
@@ -584,10 +603,19 @@ impl LoadCtx<'_> {
                     cos_outer: outer_cone_angle.cos(),
                 },
             };
+            let target = crate::pose::Target::Light(self.builder.light_count() as u32);
+            self.bind(world, target);
             self.builder.add_light(l);
         }
         for child in node.children() {
             self.visit(&child, world, depth + 1);
+        }
+        self.node_path.pop();
+    }
+
+    fn bind(&mut self, world: Mat4, target: crate::pose::Target) {
+        if let Some(rig) = &mut self.rig {
+            rig.bind(&self.node_path, world, target);
         }
     }
 
@@ -807,7 +835,7 @@ fn accessor_type_error(prim: &gltf::Primitive) -> Option<String> {
 
 /// Why reading accessor `acc` would go outside its data, if it would: each element, sparse index
 /// and sparse value must lie inside its buffer view, and each view inside its buffer.
-fn accessor_layout_error(
+pub(crate) fn accessor_layout_error(
     acc: &gltf::Accessor,
     buffer_len: &dyn Fn(gltf::Buffer) -> usize,
 ) -> Option<String> {

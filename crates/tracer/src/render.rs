@@ -215,6 +215,26 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<Rendered> {
+    render_in(scene, None, settings, progress)
+}
+
+/// [`render`] with a BVH built beforehand over `scene`'s triangles (an animation sequence reuses or
+/// refits one between frames, see [`crate::refit`]); `setup_time` then excludes its build.
+pub fn render_with_accel(
+    scene: &Scene,
+    accel: &Accel,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Rendered> {
+    render_in(scene, Some(accel), settings, progress)
+}
+
+fn render_in(
+    scene: &Scene,
+    prebuilt: Option<&Accel>,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Rendered> {
     if settings.width == 0 || settings.height == 0 {
         return Err(TracerError::Settings(
             "image size must be at least 1×1 (check --width/--height)".into(),
@@ -242,7 +262,14 @@ pub fn render(
     let threads = pool.current_num_threads();
     pool.install(|| {
         let t0 = Instant::now();
-        let accel = Accel::from_scene(scene);
+        let built;
+        let accel = match prebuilt {
+            Some(a) => a,
+            None => {
+                built = Accel::from_scene(scene);
+                &built
+            }
+        };
         let lights = LightSampler::new(scene);
         let setup_time = t0.elapsed();
         let camera = Camera::new(&desc, settings.width, settings.height);
@@ -255,7 +282,7 @@ pub fn render(
         );
         let integrator = Integrator {
             scene,
-            accel: &accel,
+            accel,
             lights: &lights,
             env: &settings.environment,
             max_depth: settings.max_depth,

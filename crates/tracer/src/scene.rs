@@ -87,6 +87,9 @@ pub struct Scene {
     /// The shared slice-cache budget the glTF scene's `extras` set (`btf_cache`), if any: the
     /// default of `--btf-cache` for this file.
     pub btf_cache: Option<u64>,
+    /// The node hierarchy and animations of an animated file (see [`crate::pose`]); `None` when
+    /// the file has no animations.
+    pub rig: Option<std::sync::Arc<crate::pose::Rig>>,
 }
 
 /// Where a primitive's triangles came from.
@@ -308,6 +311,21 @@ impl SceneBuilder {
     /// Number of triangles so far.
     pub fn triangle_count(&self) -> usize {
         self.scene.triangles.len()
+    }
+
+    /// Number of vertices so far.
+    pub fn vertex_count(&self) -> usize {
+        self.scene.vertices.len()
+    }
+
+    /// Number of cameras so far.
+    pub fn camera_count(&self) -> usize {
+        self.scene.cameras.len()
+    }
+
+    /// Number of punctual lights so far.
+    pub fn light_count(&self) -> usize {
+        self.scene.lights.len()
     }
 
     /// Adds a world-space mesh with one material. Attribute arrays must be empty or as long as
