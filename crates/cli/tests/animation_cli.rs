@@ -109,26 +109,25 @@ fn a_sequence_writes_one_file_per_frame_and_a_frame_alone_matches_it() {
     assert_ne!(frames[1], frames[2]);
     // Each file records its frame; a re-run with --skip-complete finds all three done.
     let (info, _) = tracer::image_io::read_exr_part(&d("seq_01.exr")).unwrap();
-    assert_eq!(info.map(|i| i.frame), Some(Some(1)));
+    assert_eq!(info.frame, Some(1));
     let again = ok(&run(
         &scene,
-        &["--frames", "0..2", "--fps", "2", "--skip-complete", "-o", pattern.to_str().unwrap()],
+        &[
+            "--frames",
+            "0..2",
+            "--fps",
+            "2",
+            "--skip-complete",
+            "-o",
+            pattern.to_str().unwrap(),
+        ],
     ));
     assert_eq!(again.matches("already complete").count(), 3, "{again}");
     // One frame rendered on its own (as a farm task would) is the same file.
     let one = d("one.exr");
     ok(&run(
         &scene,
-        &[
-            "--frame",
-            "1",
-            "--fps",
-            "2",
-            "--animation",
-            "dolly",
-            "-o",
-            one.to_str().unwrap(),
-        ],
+        &["--frame", "1", "--fps", "2", "-o", one.to_str().unwrap()],
     ));
     assert_eq!(std::fs::read(&one).unwrap(), frames[1]);
     // Past the last key the pose holds: frame 5 at 2 fps (2.5 s) equals frame 2 (1 s).
@@ -146,7 +145,9 @@ fn a_sequence_writes_one_file_per_frame_and_a_frame_alone_matches_it() {
             late.to_str().unwrap(),
         ],
     ));
-    assert_eq!(std::fs::read(&late).unwrap(), frames[2]);
+    // (--animation is a setting the file records, so compare pixels, not bytes.)
+    let pixels = |p: &Path| tracer::image_io::read_exr_part(p).unwrap().1.pixels;
+    assert_eq!(pixels(&late), pixels(&d("seq_02.exr")));
     // A sequence without a # run gets _#### added.
     let plain = d("plain.png");
     ok(&run(
