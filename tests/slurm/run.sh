@@ -2,7 +2,7 @@
 # A real Slurm cluster for `btf-trace farm slurm` (called from .ci/run):
 #  1. installs Slurm and munge from Debian packages when missing (needs root and apt-get),
 #  2. starts a single-node cluster on localhost (tests/slurm/cluster.sh),
-#  3. renders the demo as 2 frames x 4 tiles through `farm slurm --submit`, waits, and checks
+#  3. renders 2 frames of the demo (with a camera and cushion animation written here) x 4 tiles through `farm slurm --submit`, waits, and checks
 #     that the merged frames equal local full renders byte for byte,
 #  4. submits a second run, cancels one task mid-render (scancel), resubmits, and checks that
 #     only the missing part is rendered again and the frames are again the same bytes.
@@ -47,20 +47,54 @@ t=$(date +%s.%N)
 bash tests/slurm/cluster.sh start "$cluster"
 echo "slurm: single-node cluster up in $(elapsed "$t") s"
 
-scene="$root/assets/demo/demo.gltf"
+# The demo with an animation the test writes (the committed demo has none): the camera dollies
+# in and the left cushion turns, keys at 0 and 1/12 s, so frames 1 and 2 (at 24 fps) differ.
+# The copy lives in the work folder; its BTF datasets are named by absolute paths.
+scene="$work/demo_anim.gltf"
+python3 - "$root/assets/demo/demo.gltf" "$scene" "$root/assets/demo" <<'PY'
+import base64, json, math, os, struct, sys
+src, dst, base = sys.argv[1:4]
+doc = json.load(open(src))
+for m in doc["materials"]:
+    btf = m.get("extras", {}).get("btf")
+    if btf:
+        m["extras"]["btf"] = os.path.normpath(os.path.join(base, btf))
+cam = next(i for i, n in enumerate(doc["nodes"]) if "camera" in n)
+cushion = next(i for i, n in enumerate(doc["nodes"]) if n.get("name") == "cushion_left")
+t0 = doc["nodes"][cam]["translation"]
+r0 = doc["nodes"][cushion]["rotation"]
+turn = [0.0, math.sin(0.3), 0.0, math.cos(0.3)]  # 0.6 rad about +Y, after the rest rotation
+x, y, z, w = r0
+a, b, c, d = turn
+r1 = [d * x + a * w + b * z - c * y, d * y - a * z + b * w + c * x,
+      d * z + a * y - b * x + c * w, d * w - a * x - b * y - c * z]
+times = [0.0, 1.0 / 12.0]
+data = struct.pack("<2f", *times)
+data += struct.pack("<6f", *t0, t0[0] + 0.15, t0[1] - 0.05, t0[2] - 0.4)
+data += struct.pack("<8f", *r0, *r1)
+buffer = len(doc["buffers"])
+doc["buffers"].append({"byteLength": len(data),
+    "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode()})
+views, accs = doc["bufferViews"], doc["accessors"]
+for off, n, typ, comps in [(0, 2, "SCALAR", 1), (8, 2, "VEC3", 3), (32, 2, "VEC4", 4)]:
+    views.append({"buffer": buffer, "byteOffset": off, "byteLength": 4 * n * comps})
+    acc = {"bufferView": len(views) - 1, "componentType": 5126, "count": n, "type": typ}
+    if typ == "SCALAR":
+        acc.update(min=[times[0]], max=[times[1]])
+    accs.append(acc)
+a0 = len(accs) - 3
+doc["animations"] = [{"name": "dolly_and_turn",
+    "samplers": [{"input": a0, "output": a0 + 1, "interpolation": "LINEAR"},
+                 {"input": a0, "output": a0 + 2, "interpolation": "LINEAR"}],
+    "channels": [{"sampler": 0, "target": {"node": cam, "path": "translation"}},
+                 {"sampler": 1, "target": {"node": cushion, "path": "rotation"}}]}]
+json.dump(doc, open(dst, "w"))
+PY
 # Each task takes a few seconds on one thread, so that a task can be cancelled mid-render.
 opts=(--width 64 --height 48 --spp 64 --max-depth 4 --seed 3)
-
-# 2 frames when this btf-trace renders animation frames (--frame), else the rest pose alone.
-if "$bin" --help | grep -q -- '--frame <F>'; then
-    frames=(1 2); farm_frames=(--frames 1..2)
-else
-    frames=(-); farm_frames=()
-    echo "slurm: note: this btf-trace has no --frame; one frame (the rest pose) x 4 tiles"
-fi
+frames=(1 2); farm_frames=(--frames 1..2)
 n_tasks=$(( ${#frames[@]} * 4 ))
-merged_name() { if [[ $2 == - ]]; then echo "$1/frame.exr"; else printf '%s/frame_%04d.exr' "$1" "$2"; fi; }
-frame_opt() { [[ $1 == - ]] || echo "--frame $1"; }
+merged_name() { printf '%s/frame_%04d.exr' "$1" "$2"; }
 
 # Waits until none of the given jobs is pending or running.
 wait_jobs() {
@@ -84,10 +118,12 @@ submit() {
 # Local full renders to compare against.
 t=$(date +%s.%N)
 for f in "${frames[@]}"; do
-    # shellcheck disable=SC2046
-    "$bin" "$scene" "${opts[@]}" --threads 2 $(frame_opt "$f") -o "$work/full_$f.exr" >/dev/null
+    "$bin" "$scene" "${opts[@]}" --threads 2 --frame "$f" -o "$work/full_$f.exr" >/dev/null
 done
 echo "slurm: local full renders in $(elapsed "$t") s"
+if cmp -s "$work/full_1.exr" "$work/full_2.exr"; then
+    echo "error: frames 1 and 2 of the animated demo are the same image" >&2; exit 1
+fi
 
 check_frames() {
     for f in "${frames[@]}"; do
