@@ -5,6 +5,7 @@ use crate::convention::AzimuthConvention;
 use crate::dataset::{self, SliceSource};
 use crate::directions::DirectionSet;
 use crate::slice::{Encoding, SampleKind};
+use crate::ubo2014::{ColorModel, Ubo2014File};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -37,10 +38,58 @@ pub struct DatasetInfo {
     pub slice_bytes: usize,
     /// Bytes of all slices decoded.
     pub decoded_bytes: u64,
+    /// What a factored file (Bonn `.btf`) holds; `None` for folders of slices.
+    pub factored: Option<FactoredInfo>,
+}
+
+/// The factorisation of a Bonn `.btf` file, as `info` reports it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FactoredInfo {
+    /// The file's signature, e.g. `!DFMF08FCR`.
+    pub signature: String,
+    /// Components K per colour channel.
+    pub components: [usize; 3],
+    /// The colour model.
+    pub color_model: ColorModel,
+    /// Whether cos θ_l is in the data (flag 1) or multiplied in by btf-trace (flag 0).
+    pub cosine_flag: bool,
+    /// Meta data version.
+    pub meta_version: u32,
+    /// Bytes per stored scalar, per factor block.
+    pub scalar_sizes: Vec<u8>,
+    /// Rotation matrices in the header.
+    pub rotations: usize,
+    /// Bytes of the resident factors (f32, padded for the hot loop).
+    pub factor_bytes: usize,
+    /// The header's measurement setup text.
+    pub measurement_setup: String,
+    /// Pixels per millimetre.
+    pub ppmm: f32,
+    /// Bytes after the last matrix (ignored).
+    pub trailing_bytes: u64,
 }
 
 /// Opens the dataset at `dir` (headers only) and summarises it.
 pub fn describe(dir: &Path) -> Result<DatasetInfo, BtfError> {
+    if std::fs::metadata(dir).is_ok_and(|m| m.is_file()) {
+        let f = Ubo2014File::open(dir)?;
+        let mut info = DatasetInfo::of(&f);
+        let fac = f.factors();
+        info.factored = Some(FactoredInfo {
+            signature: f.signature().to_string(),
+            components: fac.components(),
+            color_model: fac.color_model(),
+            cosine_flag: f.meta().cosine_flag,
+            meta_version: f.meta().version,
+            scalar_sizes: f.scalar_sizes().to_vec(),
+            rotations: f.rotation_count(),
+            factor_bytes: fac.bytes(),
+            measurement_setup: f.meta().measurement_setup.clone(),
+            ppmm: f.meta().ppmm,
+            trailing_bytes: f.trailing_bytes(),
+        });
+        return Ok(info);
+    }
     let s = dataset::open(dir)?;
     Ok(DatasetInfo::of(s.as_ref()))
 }
@@ -62,6 +111,7 @@ impl DatasetInfo {
             size_on_disk: s.size_on_disk(),
             slice_bytes: s.slice_bytes(),
             decoded_bytes: s.slice_bytes() as u64 * s.slice_count() as u64,
+            factored: None,
         }
     }
 }
@@ -153,6 +203,62 @@ impl fmt::Display for DatasetInfo {
             write_set(f, &self.views)?;
         }
         writeln!(f, "on disk   {}", human_bytes(self.size_on_disk))?;
+        if let Some(x) = &self.factored {
+            let sizes: Vec<&str> = x
+                .scalar_sizes
+                .iter()
+                .map(|s| match s {
+                    2 => "half",
+                    4 => "float",
+                    _ => "double",
+                })
+                .collect();
+            writeln!(
+                f,
+                "factors   K = {} / {} / {} (per channel), colour model {} ({}), stored as {}",
+                x.components[0],
+                x.components[1],
+                x.components[2],
+                x.color_model.code(),
+                x.color_model.name(),
+                sizes.join("/")
+            )?;
+            writeln!(
+                f,
+                "cosine    flag {}: {}",
+                x.cosine_flag as u32,
+                if x.cosine_flag {
+                    "cos θ_l is in the data (used as it is)"
+                } else {
+                    "cos θ_l is not in the data (btf-trace multiplies it in)"
+                }
+            )?;
+            writeln!(
+                f,
+                "header    {}, meta data version {}, {} rotation(s), {:.3} px/mm{}{}",
+                x.signature,
+                x.meta_version,
+                x.rotations,
+                x.ppmm,
+                if x.measurement_setup.is_empty() {
+                    String::new()
+                } else {
+                    format!(", setup \"{}\"", x.measurement_setup)
+                },
+                if x.trailing_bytes > 0 {
+                    format!(", {} trailing bytes ignored", x.trailing_bytes)
+                } else {
+                    String::new()
+                }
+            )?;
+            return write!(
+                f,
+                "memory    {} of factors, resident while rendering; --btf-cache does not apply \
+                 (slices are never expanded; decoded they would be {})",
+                human_bytes(x.factor_bytes as u64),
+                human_bytes(self.decoded_bytes)
+            );
+        }
         write!(
             f,
             "decoded   {} ({} per slice; the smallest cache, 9 slices, is {} bytes)",

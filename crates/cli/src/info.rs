@@ -1,4 +1,4 @@
-//! `btf-trace info DIR`: what a BTF dataset holds, before anyone renders with it.
+//! `btf-trace info DIR|FILE.btf`: what a BTF dataset holds, before anyone renders with it.
 
 use anyhow::Result;
 use clap::Args;
@@ -7,12 +7,14 @@ use std::path::PathBuf;
 /// `btf-trace info DIR`.
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// The dataset: a UBO2003 folder of slice images, or a folder with `btf.json`.
+    /// The dataset: a UBO2003 folder of slice images, a folder with `btf.json`, or a Bonn
+    /// UBO2014 `.btf` file.
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
 }
 
-/// Prints the dataset's directions, slice size, encoding, size on disk and decoded size.
+/// Prints the dataset's directions, slice size, encoding, size on disk and decoded size; for a
+/// `.btf` file also its factorisation (K per channel, colour model, cosine flag, memory).
 pub fn run(args: &InfoArgs) -> Result<()> {
     let info = btf::describe(&args.dir)?;
     println!("{info}");

@@ -501,10 +501,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     bar.finish();
     for a in &assigned {
-        let st = a.material.btf.stats();
         let (t, calls) = a.material.eval_time();
+        let store = match a.material.btf.factors() {
+            Some(f) => format!(
+                "factors: {} resident, no cache",
+                human_bytes(f.bytes() as u64)
+            ),
+            None => format!("cache: {}", a.material.btf.stats()),
+        };
         println!(
-            "btf {}: {} evaluations, {:.2} s in BTF evaluation (summed over threads); cache: {st}",
+            "btf {}: {} evaluations, {:.2} s in BTF evaluation (summed over threads); {store}",
             a.material.dir.display(),
             calls,
             t.as_secs_f64(),

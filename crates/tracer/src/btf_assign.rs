@@ -303,7 +303,12 @@ pub fn assign_btfs(
             datasets.push(g.clone());
         }
     }
-    let sharing = datasets.iter().filter(|d| d.own_budget.is_none()).count() as u64;
+    // Factored files (Bonn .btf) keep their factors resident and need no cache: the shared
+    // budget is split among the folders alone.
+    let sharing = datasets
+        .iter()
+        .filter(|d| d.own_budget.is_none() && !d.dir.is_file())
+        .count() as u64;
     let shared_budget = shared_budget(scene, settings) / sharing.max(1);
     let mut opened: Vec<(Resolved, u64, Arc<Btf>)> = Vec::with_capacity(datasets.len());
     for d in datasets {
@@ -338,7 +343,7 @@ pub fn assign_btfs(
             .expect("every group's dataset was opened");
         let (tiles, origin) = tile_set(btf, &g.tiles)?;
         let dataset_bytes = btf.source().slice_bytes() as u64 * btf.source().slice_count() as u64;
-        let filter = g.filter.unwrap_or(if *budget >= dataset_bytes {
+        let filter = g.filter.unwrap_or(if btf.factors().is_some() || *budget >= dataset_bytes {
             BtfFilter::Exact
         } else {
             BtfFilter::Stochastic

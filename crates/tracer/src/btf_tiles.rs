@@ -177,7 +177,12 @@ fn candidate_dirs(dataset: &Path, opts: &TileOptions) -> Vec<PathBuf> {
     match &opts.cache_dir {
         Some(d) => vec![d.clone()],
         None => {
-            let mut v = vec![dataset.join(".btf-trace")];
+            // Beside a `.btf` file, inside a dataset folder.
+            let base = match dataset.parent() {
+                Some(p) if dataset.is_file() => p,
+                _ => dataset,
+            };
+            let mut v = vec![base.join(".btf-trace")];
             v.extend(user_cache_dir());
             v
         }

@@ -32,6 +32,9 @@ pub struct Spec {
     pub pca_matrix: [[f32; 3]; 3],
     pub pca_mean: [f32; 3],
     pub seed: u64,
+    /// Multiply the angular factors of light l by cos θ_l: with the cosine flag set, the same
+    /// BTF as the unscaled factors with the flag clear (linear colour models).
+    pub scale_angular_by_cos: bool,
 }
 
 impl Default for Spec {
@@ -68,6 +71,7 @@ impl Default for Spec {
             pca_matrix: [[0.6, 0.3, 0.1], [-0.2, 0.9, 0.3], [0.1, -0.4, 1.1]],
             pca_mean: [0.25, 0.5, 0.125],
             seed: 1,
+            scale_angular_by_cos: false,
         }
     }
 }
@@ -187,13 +191,36 @@ pub fn build(s: &Spec) -> Built {
     let angular = s.lights.len() * s.views.len();
     let spatial = (s.width * s.height) as usize;
     let mut factors = Vec::new();
+    let nl = s.lights.len();
+    let fmf = is_fmf(s.sig);
+    let cos: Vec<f64> = s.lights.iter().map(|l| (l.0 as f64).cos()).collect();
+    // The light of angular row r (FMF's U rows are channel-fastest).
+    let light_of = |r: usize| {
+        if fmf && !s.swapped {
+            (r / 3) % nl
+        } else {
+            r % nl
+        }
+    };
     let block = |b: &mut Vec<u8>, k: usize, rows: usize, cols: usize, seed: u64, scale: f64| {
-        let u: Vec<f64> = (0..rows * k)
+        let mut u: Vec<f64> = (0..rows * k)
             .map(|i| value(seed, i as u64) * scale)
             .collect();
-        let sxv: Vec<f64> = (0..cols * k)
+        let mut sxv: Vec<f64> = (0..cols * k)
             .map(|i| value(seed + 1000, i as u64))
             .collect();
+        if s.scale_angular_by_cos {
+            let (m, n) = if s.swapped {
+                (&mut sxv, cols)
+            } else {
+                (&mut u, rows)
+            };
+            for r in 0..n {
+                for v in &mut m[r * k..(r + 1) * k] {
+                    *v *= cos[light_of(r)];
+                }
+            }
+        }
         for i in 0..k {
             put_scalar(b, s.scalar, 1.0 + i as f64);
         }
