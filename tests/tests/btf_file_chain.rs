@@ -137,6 +137,62 @@ fn measured_pair_reproduces_the_files_decode() {
     }
 }
 
+/// synth → `btf-trace compress` → render: the compressed file of a synthetic dataset, in both
+/// colour models `compress` offers (rgb = model 0, ylog = model 11), renders its own decode.
+#[test]
+fn compressed_synth_dataset_renders_its_own_decode() {
+    let tmp = Scratch::new("btf-file-compressed");
+    let data = tmp.join("fabric");
+    btf::synthesize(
+        &data,
+        &btf::SynthOptions {
+            material: btf::SynthMaterial::Fabric,
+            size: N,
+            lights: btf::DirectionSpec::coarse(),
+            views: btf::DirectionSpec::coarse(),
+            format: btf::FileKind::Png,
+            seed: 3,
+            exposure: 2.0,
+            write_manifest: true,
+        },
+    )
+    .expect("synthesize dataset");
+    let scene = Plane {
+        light_dir: bonn_to_world(THETA, PHI),
+        irradiance: IRRADIANCE,
+        ..Plane::default()
+    }
+    .write(tmp.path());
+    for model in ["rgb", "ylog"] {
+        let file = tmp.join(&format!("fabric-{model}.btf"));
+        let o = Command::new(btf_trace_bin())
+            .arg("compress")
+            .arg(&data)
+            .arg("-o")
+            .arg(&file)
+            .args(["--components", "8", "--color-model", model])
+            .output()
+            .expect("run btf-trace compress");
+        assert!(
+            o.status.success(),
+            "compress failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let f = btf::Ubo2014File::open(&file).unwrap();
+        assert_eq!(f.factors().components(), [8; 3]);
+        assert_eq!(
+            f.factors().color_model().code(),
+            if model == "rgb" { 0 } else { 11 }
+        );
+        let px = render(&scene, Some(&file), &tmp.join("out.exr"));
+        let worst = worst_error(&file, &px);
+        assert!(
+            worst < 1e-3,
+            "--color-model {model}: worst relative error {worst}"
+        );
+    }
+}
+
 #[test]
 fn cosine_flag_zero_and_one_give_the_same_image() {
     let tmp = Scratch::new("btf-file-cosine");

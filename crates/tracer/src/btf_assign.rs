@@ -343,11 +343,13 @@ pub fn assign_btfs(
             .expect("every group's dataset was opened");
         let (tiles, origin) = tile_set(btf, &g.tiles)?;
         let dataset_bytes = btf.source().slice_bytes() as u64 * btf.source().slice_count() as u64;
-        let filter = g.filter.unwrap_or(if btf.factors().is_some() || *budget >= dataset_bytes {
-            BtfFilter::Exact
-        } else {
-            BtfFilter::Stochastic
-        });
+        let filter = g
+            .filter
+            .unwrap_or(if btf.factors().is_some() || *budget >= dataset_bytes {
+                BtfFilter::Exact
+            } else {
+                BtfFilter::Stochastic
+            });
         let size = g.size.unwrap_or(if tiles.is_identity() {
             (btf.width(), btf.height())
         } else {

@@ -78,6 +78,78 @@ fn full_rank_factors_decode_to_the_raw_slices_within_half_precision() {
     }
 }
 
+/// The crate's own `.btf` reader on what `compress` wrote: every value of every slice, read through
+/// [`SliceSource::decode`] and through [`crate::Factors::texel`], equals the test's decode of the
+/// parsed factors (the same stored halves, so within f32 rounding of a K-long dot product); the
+/// directions, size and cosine flag are the dataset's.
+#[test]
+fn reader_reads_back_what_compress_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = tiny(dir.path(), 6);
+    for model in [ColorModel::Rgb, ColorModel::Yuv, ColorModel::Ylog] {
+        let (file, _) = compress(&*src, &options(5, model), &|_, _, _| {}).unwrap();
+        let bytes = bytes_of(&file);
+        let parsed = parse(&bytes);
+        let read = crate::Ubo2014File::from_bytes(&bytes, Path::new("rt.btf")).unwrap();
+        assert_eq!(read.factors().components(), [5; 3]);
+        assert_eq!(read.factors().color_model().code(), model.id());
+        assert!(read.meta().cosine_flag);
+        assert_eq!(read.scalar_sizes(), [2, 2, 2]);
+        assert_eq!((read.width(), read.height()), (6, 6));
+        for (got, want) in [(read.lights(), src.lights()), (read.views(), src.views())] {
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.directions().iter().zip(want.directions()) {
+                assert!((*a - *b).length() < 1e-5, "{a} vs {b}");
+            }
+        }
+        let mut worst = 0f32;
+        for r in 0..src.slice_count() {
+            let (l, v) = ((r % 19) as u32, (r / 19) as u32);
+            let slice = read.decode(l, v).unwrap();
+            for t in 0..36 {
+                let (x, y) = ((t % 6) as u32, (t / 6) as u32);
+                let want = reference_decode(&parsed, model, r, t);
+                for got in [slice.texel(x, y), read.factors().texel(l, v, x, y)] {
+                    for c in 0..3 {
+                        let e = (got[c] - want[c]).abs() / want[c].abs().max(1e-2);
+                        worst = worst.max(e);
+                    }
+                }
+            }
+        }
+        assert!(worst < 1e-4, "{model}: worst relative difference {worst}");
+    }
+}
+
+/// K = full rank through the reader: the decoded slices are the raw ones to half precision.
+#[test]
+fn full_rank_file_read_back_equals_the_raw_slices() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = tiny(dir.path(), 6);
+    let bound = rank_bound(&*src);
+    for model in [ColorModel::Rgb, ColorModel::Ylog] {
+        let (file, _) = compress(&*src, &options(bound, model), &|_, _, _| {}).unwrap();
+        let read = crate::Ubo2014File::from_bytes(&bytes_of(&file), Path::new("full.btf")).unwrap();
+        let mut worst = 0f32;
+        for l in 0..19 {
+            for v in 0..19 {
+                let raw = src.decode(l, v).unwrap();
+                let got = read.decode(l, v).unwrap();
+                for t in 0..36 {
+                    let (x, y) = (t % 6, t / 6);
+                    let (a, b) = (raw.texel(x, y), got.texel(x, y));
+                    for c in 0..3 {
+                        worst = worst.max((a[c] - b[c]).abs());
+                    }
+                }
+            }
+        }
+        // As in the parsed-factor test above: a few 2^-11 of the largest stored values.
+        let tol = if model == ColorModel::Rgb { 4e-3 } else { 2e-2 };
+        assert!(worst < tol, "{model}: worst |raw − read back| = {worst}");
+    }
+}
+
 #[test]
 fn written_file_holds_the_factors_directions_and_header() {
     let dir = tempfile::tempdir().unwrap();
