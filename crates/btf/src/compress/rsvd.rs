@@ -326,7 +326,7 @@ mod tests {
             let a = low_rank(m, n, r, seed);
             let opts = RsvdOptions { sketch: r + 4, power_iterations: q, seed: seed ^ 7, block_rows: block };
             let f = randomized_svd(&Dense(vec![a.clone()]), &opts, &|_| {}).unwrap().remove(0);
-            prop_assert!(max_abs_diff(&reconstruct(&f, r), &a) < 1e-5);
+            prop_assert!(max_abs_diff(&reconstruct(&f, r), &a) < 3e-5); // as below
             let dense = a.thin_svd().unwrap();
             for i in 0..r {
                 let (s, d) = (f.sigma[i], dense.S().column_vector()[i]);
@@ -341,9 +341,22 @@ mod tests {
             let mut want = Mat::zeros(m, n);
             let us = Mat::from_fn(m, k, |i, j| dense.U()[(i, j)] * dense.S().column_vector()[j]);
             matmul(want.as_mut(), Accum::Replace, us.as_ref(), dense.V().subcols(0, k).transpose(), 1.0, Par::Seq);
-            prop_assert!(max_abs_diff(&reconstruct(&f, k), &want) < 1e-5);
-            // The residual estimate is ~0 at rank r and matches the tail below it.
-            prop_assert!(f.relative_residual(r) < 1e-3);
+            // f32 rounding of two orthonormalisations and a small SVD: a few ulp of σ_1 = 1 per
+            // entry (seen: 1.0014e-5 at m 11, n 44, r 3), so 3e-5 (250 ulp).
+            let d = max_abs_diff(&reconstruct(&f, k), &want);
+            prop_assert!(d < 3e-5, "rank-{k} truncation differs from the dense one by {d}");
+            // The residual estimate is ~0 at rank r and matches the tail below it. It is
+            // sqrt(1 − Σσ²/‖A‖²) with f32 singular values: a relative rounding of ~1e-6 in Σσ²
+            // leaves ~1e-3 where the exact value is 0 (seen: 1.02e-3 at m 29, n 30, r 4), so
+            // the bound is 3e-3; the tail at k < r (σ_i = 2^-i) is ≥ 0.05, checked to the same bound.
+            prop_assert!(f.relative_residual(r) < 3e-3, "{}", f.relative_residual(r));
+            let all: f64 = (0..r).map(|i| 0.25f64.powi(i as i32)).sum();
+            for k in 0..r {
+                let tail: f64 = (k..r).map(|i| 0.25f64.powi(i as i32)).sum();
+                let want = (tail / all).sqrt();
+                let got = f.relative_residual(k);
+                prop_assert!((got - want).abs() < 3e-3, "k {k}: {got} vs {want}");
+            }
         }
     }
 
