@@ -100,13 +100,7 @@ impl PixelSampler {
     }
 }
 
-/// SplitMix64 finaliser: a strong 64-bit mixing function.
-#[inline]
-pub(crate) fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub(crate) use roller::hash::mix64;
 
 /// A PCG32 (XSH-RR) generator seeded from (seed, pixel, sample).
 #[derive(Clone, Debug)]
