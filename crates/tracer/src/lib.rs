@@ -38,6 +38,11 @@
 //!    writes the file. `aov.rs` renders the first-hit outputs (texture-space angles, UV, normals,
 //!    albedo) that stop after step 3.
 //!
+//! Before step 1, `loader.rs` has read the glTF file into the scene (`texture.rs` holds its
+//! images). For an animation, `animation.rs` samples the file's channels at a frame's time,
+//! `pose.rs` re-places meshes, cameras and lights from the node hierarchy, and `refit.rs` updates
+//! the BVH's boxes instead of rebuilding it.
+//!
 //! Conventions (directions, frames, units) are those of `docs/DESIGN.md`.
 #![warn(missing_docs)]
 
