@@ -154,6 +154,8 @@ fn main() {
         &[
             "--frames",
             "1..24",
+            "--bvh-update",
+            "refit",
             "-o",
             dir.path().join("seq_####.exr").to_str().unwrap(),
         ],
