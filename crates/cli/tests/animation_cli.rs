@@ -204,7 +204,7 @@ fn a_rebuilt_sequence_equals_single_frame_runs_when_geometry_moves() {
         .map(|f| std::fs::read(d(&format!("mv_{f}.exr"))).unwrap())
         .collect();
     assert_ne!(seq[0], seq[2], "the box moved");
-    for f in 0..3 {
+    for (f, want) in seq.iter().enumerate() {
         let one = d(&format!("one_{f}.exr"));
         ok(&run(
             &scene,
@@ -218,7 +218,7 @@ fn a_rebuilt_sequence_equals_single_frame_runs_when_geometry_moves() {
             ],
         ));
         assert!(
-            std::fs::read(&one).unwrap() == seq[f],
+            &std::fs::read(&one).unwrap() == want,
             "frame {f} differs from its own run"
         );
     }
