@@ -70,15 +70,9 @@ pub fn open(dir: &Path) -> Result<Box<dyn SliceSource>, BtfError> {
 /// [`open`], overriding the channel encoding of integer images.
 pub fn open_with(dir: &Path, encoding: Option<Encoding>) -> Result<Box<dyn SliceSource>, BtfError> {
     let meta = std::fs::metadata(dir).map_err(|e| BtfError::io(dir, &e))?;
-    if meta.is_file() {
-        return Ok(Box::new(crate::ubo2014::Ubo2014File::open(dir)?));
-    }
     if !meta.is_dir() {
-        return Err(BtfError::Options(format!(
-            "{}: a BTF dataset is a folder of slice images (UBO2003 layout), a folder with btf.json, \
-             or a Bonn .btf file",
-            dir.display()
-        )));
+        // A file is a Bonn .btf; anything else (a FIFO, a device) is refused there by name.
+        return Ok(Box::new(crate::ubo2014::Ubo2014File::open(dir)?));
     }
     let mut f = Ubo2003Folder::open(dir)?;
     if let Some(e) = encoding {

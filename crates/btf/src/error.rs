@@ -139,6 +139,9 @@ pub enum BtfError {
         /// What the file holds.
         got: String,
     },
+    /// A file that cannot be an input: not a regular file, beyond its size limit, or truncated.
+    #[error(transparent)]
+    Input(#[from] fileio::InputError),
     /// Invalid synthesis or evaluation options.
     #[error("invalid option: {0}")]
     Options(String),

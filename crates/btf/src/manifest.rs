@@ -12,6 +12,14 @@ pub const MANIFEST_NAME: &str = "btf.json";
 /// The current manifest format version.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// The largest `btf.json` read: a manifest lists one short entry per slice (≈ 200 bytes), so
+/// this allows hundreds of thousands of slices.
+pub const MAX_MANIFEST_BYTES: u64 = 64 << 20;
+
+/// The largest mean radiance a manifest may record: BTF values are reflectance × cos θ, a few
+/// units at most; a mean beyond this is a broken file, and would overflow the images it tints.
+pub const MAX_MEAN: f32 = 1e4;
+
 /// The contents of `btf.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -61,7 +69,7 @@ pub struct ManifestSlice {
 impl Manifest {
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, BtfError> {
-        let text = std::fs::read_to_string(path).map_err(|e| BtfError::io(path, &e))?;
+        let text = fileio::read_text_limited(path, "manifest", MAX_MANIFEST_BYTES)?;
         Manifest::parse(&text, path)
     }
 
@@ -114,14 +122,27 @@ impl Manifest {
         if let Some(v) = &m.sample_size_mm {
             finite("sample_size_mm".into(), v)?;
         }
+        // A mean is shown as the material's colour (`--preview`, `--aov albedo`): a negative or
+        // astronomically large one would render as negative or infinite pixels.
+        let mean = |what: String, v: &[f32; 3]| {
+            finite(what.clone(), v)?;
+            if v.iter().all(|x| (0.0..=MAX_MEAN).contains(x)) {
+                Ok(())
+            } else {
+                Err(bad(format!(
+                    "{what} = {v:?} is not a mean radiance: each channel must lie in [0, {MAX_MEAN}]; \
+                     remove the field (btf-trace then computes it) or fix it"
+                )))
+            }
+        };
         if let Some(v) = &m.mean_color {
-            finite("mean_color".into(), v)?;
+            mean("mean_color".into(), v)?;
         }
         for s in &m.slices {
             finite(format!("{}: phi_light", s.file), &[s.phi_light])?;
             finite(format!("{}: phi_view", s.file), &[s.phi_view])?;
             if let Some(v) = &s.mean {
-                finite(format!("{}: mean", s.file), v)?;
+                mean(format!("{}: mean", s.file), v)?;
             }
         }
         Ok(m)

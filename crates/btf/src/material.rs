@@ -218,7 +218,7 @@ impl Btf {
     /// A file is read as a Bonn `.btf` ([`Ubo2014File`]): its factors stay resident and
     /// `cache_budget` does not apply.
     pub fn open(dir: &Path, opts: BtfOptions) -> Result<Btf, BtfError> {
-        if std::fs::metadata(dir).is_ok_and(|m| m.is_file()) {
+        if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
             return Ok(Btf::from_factored(Arc::new(Ubo2014File::open(dir)?), opts));
         }
         let src = dataset::open_with(dir, opts.encoding_override)?;

@@ -61,6 +61,12 @@ pub enum DirectionSpec {
     Frontal,
 }
 
+/// The most azimuths one ring may have.
+pub const MAX_RING_AZIMUTHS: u32 = 360;
+
+/// The most slices (lights × views) a synthetic dataset may have.
+pub const MAX_SYNTH_SLICES: u64 = 100_000;
+
 impl DirectionSpec {
     /// A coarse set: θ = 0, 30, 60° with 1, 6, 12 azimuths (19 directions).
     pub fn coarse() -> DirectionSpec {
@@ -77,16 +83,35 @@ impl DirectionSpec {
     }
 
     fn check(&self) -> Result<(), BtfError> {
-        if let DirectionSpec::Rings(r) = self
-            && (r.is_empty() || r.iter().any(|&(t, c)| t >= 90 || c == 0))
-        {
-            {
+        if let DirectionSpec::Rings(r) = self {
+            if r.is_empty() || r.iter().any(|&(t, c)| t >= 90 || c == 0) {
                 return Err(BtfError::Options(format!(
                     "direction rings {r:?}: need at least one ring, each with θ < 90° and at least one azimuth"
                 )));
             }
+            // Azimuths are whole degrees: a ring of more than 360 would repeat directions.
+            if let Some(&(t, c)) = r.iter().find(|&&(_, c)| c > MAX_RING_AZIMUTHS) {
+                return Err(BtfError::Options(format!(
+                    "direction ring {t}:{c}: at most {MAX_RING_AZIMUTHS} azimuths per ring (they are whole degrees)"
+                )));
+            }
+            if r.len() > 90 {
+                return Err(BtfError::Options(format!(
+                    "{} direction rings: at most 90 (one per whole degree of θ below 90°)",
+                    r.len()
+                )));
+            }
         }
         Ok(())
+    }
+
+    /// The number of directions, without building the set.
+    pub fn count(&self) -> u64 {
+        match self {
+            DirectionSpec::Bonn => 81,
+            DirectionSpec::Rings(r) => r.iter().map(|&(_, c)| c as u64).sum(),
+            DirectionSpec::Frontal => 1,
+        }
     }
 }
 
@@ -540,6 +565,15 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
     }
     opts.lights.check()?;
     opts.views.check()?;
+    let slices = opts.lights.count() * opts.views.count();
+    if slices > MAX_SYNTH_SLICES {
+        return Err(BtfError::Options(format!(
+            "{} light × {} view directions make {slices} slices, more than the {MAX_SYNTH_SLICES} a \
+             synthetic dataset may have (Bonn's 81 × 81 make 6561); use fewer directions",
+            opts.lights.count(),
+            opts.views.count()
+        )));
+    }
     std::fs::create_dir_all(out_dir).map_err(|e| BtfError::io(out_dir, &e))?;
     let lights = opts.lights.set();
     let views = opts.views.set();

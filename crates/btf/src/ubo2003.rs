@@ -63,14 +63,43 @@ pub fn parse_name(stem: &str) -> Option<[f32; 4]> {
     Some([out[0]?, out[1]?, out[2]?, out[3]?])
 }
 
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), BtfError> {
+/// The most directory entries one dataset scan visits: the largest measured BTFs have 6561
+/// slices; a folder beyond this is not a dataset (a home folder, a disk).
+pub const MAX_SCAN_ENTRIES: usize = 1_000_000;
+
+/// How deep below the dataset folder slices are looked for.
+pub const MAX_SCAN_DEPTH: usize = 16;
+
+fn walk(
+    root: &Path,
+    dir: &Path,
+    depth: usize,
+    seen: &mut usize,
+    out: &mut Vec<PathBuf>,
+) -> Result<(), BtfError> {
     let rd = std::fs::read_dir(dir).map_err(|e| BtfError::io(dir, &e))?;
     for e in rd {
         let e = e.map_err(|e| BtfError::io(dir, &e))?;
+        *seen += 1;
+        if *seen > MAX_SCAN_ENTRIES {
+            return Err(BtfError::Options(format!(
+                "{}: more than {MAX_SCAN_ENTRIES} files and folders below it; this is not a BTF \
+                 dataset folder: give the folder that holds the slice images",
+                root.display()
+            )));
+        }
         let p = e.path();
         let ft = e.file_type().map_err(|err| BtfError::io(&p, &err))?;
         if ft.is_dir() {
-            walk(&p, out)?;
+            if depth >= MAX_SCAN_DEPTH {
+                return Err(BtfError::Options(format!(
+                    "{}: folders nested more than {MAX_SCAN_DEPTH} deep below it (at {}); this is not \
+                     a BTF dataset folder: give the folder that holds the slice images",
+                    root.display(),
+                    p.display()
+                )));
+            }
+            walk(root, &p, depth + 1, seen, out)?;
         } else if FileKind::from_path(&p).is_some() && !p.to_string_lossy().contains(".tmp.") {
             out.push(p);
         }
@@ -101,7 +130,8 @@ impl Ubo2003Folder {
     /// Opens a folder: `btf.json` when present, otherwise a recursive scan of image names.
     pub fn open(dir: &Path) -> Result<Ubo2003Folder, BtfError> {
         let mpath = dir.join(MANIFEST_NAME);
-        let (entries, manifest) = if mpath.is_file() {
+        // A `btf.json` that is a FIFO or a device is refused by the reader, not taken as absent.
+        let (entries, manifest) = if mpath.exists() {
             let m = Manifest::load(&mpath)?;
             let entries = m
                 .slices
@@ -118,7 +148,7 @@ impl Ubo2003Folder {
             (entries, Some(m))
         } else {
             let mut files = Vec::new();
-            walk(dir, &mut files)?;
+            walk(dir, dir, 0, &mut 0, &mut files)?;
             files.sort();
             let entries = files
                 .into_iter()
@@ -218,7 +248,7 @@ impl Ubo2003Folder {
             .par_iter()
             .map(|&ei| {
                 let p = &entries[ei].path;
-                let len = std::fs::metadata(p).map_err(|e| BtfError::io(p, &e))?.len();
+                let len = fileio::regular_len(p, "slice image")?;
                 let (w, h, k) = imageio::probe(p)?;
                 Ok((w, h, k, len))
             })

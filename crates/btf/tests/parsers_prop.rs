@@ -113,7 +113,7 @@ prop_compose! {
         theta_light in 0.0f32..=90.0, phi_light in finite(-720.0..720.0),
         theta_view in 0.0f32..=90.0, phi_view in finite(-720.0..720.0),
         file in "\\PC{0,24}",
-        mean in prop::option::of(prop::array::uniform3(0.0f32..1e6)),
+        mean in prop::option::of(prop::array::uniform3(0.0f32..=btf::manifest::MAX_MEAN)),
     ) -> ManifestSlice {
         ManifestSlice { theta_light, phi_light, theta_view, phi_view, file, mean }
     }
@@ -129,7 +129,7 @@ prop_compose! {
         ],
         offset_deg in finite(-360.0..360.0), mirrored in any::<bool>(),
         sample_size_mm in prop::option::of(prop::array::uniform2(0.01f32..1e4)),
-        mean_color in prop::option::of(prop::array::uniform3(0.0f32..1e6)),
+        mean_color in prop::option::of(prop::array::uniform3(0.0f32..=btf::manifest::MAX_MEAN)),
         generator in prop::option::of("\\PC{0,40}"),
         slices in prop::collection::vec(slice_entry(), 1..12),
     ) -> Manifest {

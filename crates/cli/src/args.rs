@@ -43,6 +43,42 @@ pub enum Command {
 
 pub use tracer::btf_params::{parse_bytes, parse_size};
 
+/// `--btf [MATERIAL=]DIR` from the raw argument: a folder name need not be UTF-8 (clap's string
+/// parsers refuse such an argument without naming it); a `MATERIAL=` prefix must be, since it
+/// matches a glTF name.
+#[derive(Clone, Copy, Debug)]
+pub struct BtfArgParser;
+
+impl clap::builder::TypedValueParser for BtfArgParser {
+    type Value = tracer::btf_assign::BtfAssignment;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        _arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Self::Value, clap::Error> {
+        let fail = |message: String| {
+            clap::Error::raw(clap::error::ErrorKind::ValueValidation, message + "\n").with_cmd(cmd)
+        };
+        match value.to_str() {
+            Some(s) => s.parse().map_err(fail),
+            None => {
+                let lossy = value.to_string_lossy();
+                match lossy.split_once('=') {
+                    Some((name, _)) if !name.contains(['/', '\\']) => Err(fail(format!(
+                        "--btf {lossy}: the material name {name:?} is not valid UTF-8; glTF names are UTF-8"
+                    ))),
+                    _ => Ok(tracer::btf_assign::BtfAssignment {
+                        material: None,
+                        dir: PathBuf::from(value),
+                    }),
+                }
+            }
+        }
+    }
+}
+
 /// What `--aov` writes instead of the rendered image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum AovArg {
@@ -112,12 +148,10 @@ pub enum ProgressArg {
 /// `--bvh-update`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BvhUpdateArg {
-    /// Refit the first frame's BVH to the moved triangles (faster; the tree keeps the first
-    /// frame's shape, and a ray through a shared edge may pick the other triangle than a
-    /// single-frame run picks).
+    /// Refit the first frame's BVH to the moved triangles (fast; the tree keeps the first frame's
+    /// shape).
     Refit,
-    /// Build the BVH anew for every frame in which geometry moved, as a single-frame run does
-    /// (frames equal `--frame F` runs byte for byte).
+    /// Build the BVH anew for every frame in which geometry moved.
     Rebuild,
 }
 
@@ -157,7 +191,7 @@ pub struct RenderArgs {
     pub env: Option<String>,
     /// BTF dataset for every material (`DIR`) or for the glTF material of that name
     /// (`MATERIAL=DIR`); repeatable. Materials may also name one in glTF extras {"btf": "dir"}.
-    #[arg(long, value_name = "[MATERIAL=]DIR")]
+    #[arg(long, value_name = "[MATERIAL=]DIR", value_parser = BtfArgParser)]
     pub btf: Vec<tracer::btf_assign::BtfAssignment>,
     /// Slice-cache budget in bytes (K/M/G suffix), shared by all BTF datasets; given, it also
     /// replaces the budgets materials set in their extras [default: 512M].
@@ -240,7 +274,7 @@ pub struct RenderArgs {
     pub animation: Option<String>,
     /// How a sequence updates the BVH in frames where geometry moved (frames where only cameras
     /// and lights move reuse it as it is).
-    #[arg(long = "bvh-update", value_enum, default_value = "rebuild")]
+    #[arg(long = "bvh-update", value_enum, default_value = "refit")]
     pub bvh_update: BvhUpdateArg,
 }
 

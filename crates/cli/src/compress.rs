@@ -122,7 +122,7 @@ pub fn run(args: &CompressArgs) -> Result<()> {
     }
     file.save(&args.output)
         .with_context(|| format!("could not write {}", args.output.display()))?;
-    println!(
+    crate::say!(
         "{}: {} slices of {}x{} from {} ({})",
         args.output.display(),
         report.slices,
@@ -131,8 +131,8 @@ pub fn run(args: &CompressArgs) -> Result<()> {
         args.dir.display(),
         src.format_name()
     );
-    println!("{report}");
-    println!(
+    crate::say!("{report}");
+    crate::say!(
         "total {:.1} s including reading and writing",
         start.elapsed().as_secs_f64()
     );
@@ -147,6 +147,12 @@ fn check_output_name(out: &Path) -> Result<()> {
     if !ext_ok {
         bail!(
             "{}: the output must end in .btf (that is how --btf and glTF extras recognise a factored BTF)",
+            out.display()
+        );
+    }
+    if let Some(kind) = fileio::not_regular_kind(out).filter(|&k| k != "a folder") {
+        bail!(
+            "{}: is {kind}, not a file; writing would replace it: give a file name such as out.btf",
             out.display()
         );
     }
@@ -172,10 +178,8 @@ fn check_output_name(out: &Path) -> Result<()> {
 
 /// An existing output that is one of the dataset's files (or its folder) would be destroyed.
 fn check_output_is_not_an_input(out: &Path, dir: &Path, src: &dyn btf::SliceSource) -> Result<()> {
-    let Ok(out) = out.canonicalize() else {
-        return Ok(()); // does not exist yet: cannot be an input
-    };
-    let same = |p: &Path| p.canonicalize().is_ok_and(|p| p == out);
+    // Same device and inode, whatever the spelling (hard links too); a missing output is no input.
+    let same = |p: &Path| fileio::same_file(out, p);
     let mut inputs = vec![dir.to_path_buf(), dir.join(btf::dataset::MANIFEST_NAME)];
     for v in 0..src.views().len() as u32 {
         for l in 0..src.lights().len() as u32 {

@@ -231,14 +231,6 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
     // Load the scene now: errors show at submission, not on the cluster, and the height and
     // BTF hints decide the memory a task needs.
     let scene_data = tracer::loader::load_gltf(scene)?;
-    if let Some(a) = r.animation.as_deref() {
-        match &scene_data.rig {
-            Some(rig) => {
-                tracer::animation::AnimationSelect::parse(a).resolve(&rig.animations, scene)?;
-            }
-            None => bail!("--animation {a}: {} has no animations", scene.display()),
-        }
-    }
     let height = match r.height {
         Some(h) => h,
         None => {
@@ -268,7 +260,7 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
         } else {
             r.btf_cache.unwrap_or(512 << 20)
         },
-        scene: MemoryEstimate::scene_bytes(scene),
+        scene: MemoryEstimate::scene_bytes(&scene_data),
     };
     // The binary, BVH build buffers and thread stacks: a margin the estimate does not count.
     const MARGIN: u64 = 256 << 20;
@@ -391,7 +383,7 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
     ] {
         write_atomic(p, text)?;
     }
-    println!(
+    crate::say!(
         "{}: {} frame(s) x {n} tile(s) = {tasks} tasks, each {threads} cores and {} (film {}, BTF cache {}, scene {}, margin {})",
         render_path.display(),
         frames.len(),
@@ -401,13 +393,13 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
         human_bytes(estimate.scene),
         human_bytes(MARGIN),
     );
-    println!(
+    crate::say!(
         "{}: merges each frame into {} after the array (afterok)",
         merge_path.display(),
         out.join(&pattern).display()
     );
     if !farm.submit {
-        println!(
+        crate::say!(
             "submit with: bash {}",
             sh(&submit_path.display().to_string())
         );
@@ -421,7 +413,7 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
         ],
         &merge_path,
     )?;
-    println!("submitted: render job {render_id}, merge job {merge_id}");
+    crate::say!("submitted: render job {render_id}, merge job {merge_id}");
     Ok(())
 }
 

@@ -17,6 +17,6 @@ pub struct InfoArgs {
 /// `.btf` file also its factorisation (K per channel, colour model, cosine flag, memory).
 pub fn run(args: &InfoArgs) -> Result<()> {
     let info = btf::describe(&args.dir)?;
-    println!("{info}");
+    crate::say!("{info}");
     Ok(())
 }

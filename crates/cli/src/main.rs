@@ -4,6 +4,16 @@
 //! subcommands (`compress`, `info`, `roll`, `synth`, `merge` — added in their own files). Errors print one `error:` line
 //! and exit with status 2.
 
+/// `println!` that ignores a closed standard output (`btf-trace … | head -1`): the image is
+/// already written by then, and a summary nobody reads is no reason to panic.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod args;
 mod compress;
 mod farm;

@@ -1,8 +1,6 @@
 //! The memory guard: estimate what a render will hold and refuse before allocating it when the
 //! machine cannot give that much, instead of being killed by the OOM killer halfway through.
 
-use std::path::Path;
-
 /// The parts of a render that scale with its settings, in bytes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MemoryEstimate {
@@ -22,30 +20,10 @@ impl MemoryEstimate {
     }
 
     /// A generous bound for the decoded scene: glTF buffers and images decode to a few times their
-    /// size on disk, and the BVH adds about 200 bytes per triangle (≈ 60 bytes of file).
-    pub fn scene_bytes(scene: &Path) -> u64 {
-        let on_disk = std::fs::metadata(scene).map(|m| m.len()).unwrap_or(0);
-        let sidecars: u64 = scene
-            .parent()
-            .and_then(|dir| std::fs::read_dir(dir).ok())
-            .map(|entries| {
-                entries
-                    .filter_map(Result::ok)
-                    .filter(|e| {
-                        let p = e.path();
-                        matches!(
-                            p.extension()
-                                .and_then(|x| x.to_str())
-                                .map(str::to_ascii_lowercase)
-                                .as_deref(),
-                            Some("bin" | "png" | "jpg" | "jpeg")
-                        )
-                    })
-                    .filter_map(|e| e.metadata().ok().map(|m| m.len()))
-                    .sum()
-            })
-            .unwrap_or(0);
-        (on_disk + sidecars) * 8
+    /// size on disk, and the BVH adds about 200 bytes per triangle (≈ 60 bytes of file). Only the
+    /// files the scene read count, not whatever else lies in its folder.
+    pub fn scene_bytes(scene: &tracer::Scene) -> u64 {
+        scene.input_files.iter().map(|(_, n)| n).sum::<u64>() * 8
     }
 
     /// Everything together.

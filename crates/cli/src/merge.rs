@@ -121,9 +121,23 @@ pub fn run(args: &MergeArgs) -> Result<()> {
             args.output.display()
         );
     }
+    tracer::image_io::check_writable(&args.output)?;
+    // The parts are read before the output is written, but a part named as the output would be
+    // replaced by the merge and lost if the merge had to be redone.
+    if let Some(p) = args
+        .parts
+        .iter()
+        .find(|p| fileio::same_file(&args.output, p))
+    {
+        bail!(
+            "-o {}: is the part {}; merging would overwrite it: choose another output name",
+            args.output.display(),
+            p.display()
+        );
+    }
     let (info, film) = merge_parts(&args.parts)?;
     write_image_part(&film, &args.output, Some(&info))?;
-    println!(
+    crate::say!(
         "{}: {}x{} merged from {} parts{}",
         args.output.display(),
         film.width,

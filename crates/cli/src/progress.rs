@@ -117,7 +117,7 @@ impl Progress {
     pub fn println(&self, line: &str) {
         match self {
             Progress::Bar(pb) => pb.println(line),
-            _ => println!("{line}"),
+            _ => crate::say!("{line}"),
         }
     }
 

@@ -22,7 +22,7 @@ use tracer::btf_material::{BtfFilter, BtfIndirect, BtfMode};
 use tracer::btf_params::BtfParams;
 use tracer::btf_tiles::{TileOptions, TileOrigin};
 use tracer::env::{Environment, LatLongMap};
-use tracer::image_io::{OutputFormat, read_exr_rgb, write_image, write_image_part};
+use tracer::image_io::{OutputFormat, write_image, write_image_part};
 use tracer::pose::{PoseChange, PoseState};
 use tracer::refit::RefitAccel;
 use tracer::render::select_camera;
@@ -32,13 +32,9 @@ use tracer::{CameraSelect, RenderSettings, Scene};
 pub fn parse_env(s: &str) -> Result<Environment> {
     let lower = s.to_ascii_lowercase();
     if lower.ends_with(".exr") {
-        let (w, h, texels) = read_exr_rgb(Path::new(s))?;
-        if w == 0 || h == 0 {
-            bail!("{s}: the environment map is empty; give a lat-long EXR with at least one pixel");
-        }
-        return Ok(Environment::LatLong(Box::new(LatLongMap::new(
-            w, h, texels,
-        ))));
+        // The error names the file (and the field: "environment map").
+        let map = LatLongMap::from_exr(Path::new(s))?;
+        return Ok(Environment::LatLong(Box::new(map)));
     }
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     let values: Option<Vec<f32>> = parts.iter().map(|p| p.parse::<f32>().ok()).collect();
@@ -90,8 +86,42 @@ fn check_output(path: &Path) -> Result<()> {
             dir.display()
         );
     }
+    tracer::image_io::check_writable(path)?;
     Ok(())
 }
+
+/// Refuses an output path that is one of the render's inputs (the same file by device and
+/// inode, whatever the spelling): writing it would replace the input with the render.
+fn check_not_input<'a>(
+    output: &Path,
+    inputs: impl IntoIterator<Item = (&'a Path, &'a str)>,
+) -> Result<()> {
+    for (input, what) in inputs {
+        if fileio::same_file(output, input) {
+            bail!(
+                "-o {}: is the {what} {}; the render would overwrite it: choose another output name",
+                output.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Files a render writes for the image `path`: the image, or one image per AOV panel.
+fn outputs(args: &RenderArgs, path: &Path) -> Vec<std::path::PathBuf> {
+    match args.aov {
+        Some(AovArg::Angles) => ["theta_i", "phi_i", "theta_v", "phi_v"]
+            .iter()
+            .map(|s| with_suffix(path, s))
+            .collect(),
+        _ => vec![path.to_path_buf()],
+    }
+}
+
+/// The most worker threads: more than a few per core only adds start-up time (100000 threads
+/// took up to 50 s to create), and the image does not depend on the count.
+const MAX_THREADS: usize = 1024;
 
 /// Appends `_suffix` to the file stem: `out.png` → `out_theta_i.png`.
 fn with_suffix(path: &Path, suffix: &str) -> std::path::PathBuf {
@@ -132,8 +162,54 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if args.animation.is_some() && frames == [None] {
         bail!("--animation picks what --frame F or --frames A..B play; give one of them");
     }
+    // Ctrl-C from the start: during setup (loading, BVH, tile analysis) it stops before any
+    // sample and writes nothing, leaving an earlier output as it was; while rendering it stops
+    // and writes the image so far. A second Ctrl-C exits at once, removing any half-written
+    // temporary file (the destination is only ever replaced by a rename).
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // A second handler cannot be installed (tests call run twice in one process): ignore that.
+        let _ = ctrlc::set_handler(move || {
+            if c.swap(true, Ordering::SeqCst) {
+                tracer::image_io::remove_temporaries();
+                std::process::exit(130);
+            }
+        });
+    }
+    let interrupted_in_setup = |what: &str| -> Result<()> {
+        if cancel.load(Ordering::SeqCst) {
+            bail!(
+                "interrupted while {what}, before any sample: nothing was written ({} is as it was)",
+                output_of(frames[0]).display()
+            );
+        }
+        Ok(())
+    };
+    // Every file this run writes (each frame, each AOV panel).
+    let all_outputs: Vec<std::path::PathBuf> = frames
+        .iter()
+        .flat_map(|&f| outputs(&args, &output_of(f)))
+        .collect();
     // Check the output and options before spending time on loading and rendering.
-    check_output(&output_of(frames[0]))?;
+    for out in all_outputs.iter().take(8) {
+        check_output(out)?;
+    }
+    if args.threads > MAX_THREADS {
+        bail!(
+            "--threads {}: at most {MAX_THREADS} (0 = one per core: {}); the image is the same at any count",
+            args.threads,
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        );
+    }
+    for out in &all_outputs {
+        check_not_input(out, [(scene_path, "scene")])?;
+        if let Some(e) = args.env.as_deref()
+            && e.to_ascii_lowercase().ends_with(".exr")
+        {
+            check_not_input(out, [(Path::new(e), "--env map")])?;
+        }
+    }
     if args.spp > MAX_SPP {
         bail!(
             "--spp {}: more than {MAX_SPP} samples per pixel is not a render that ends; use fewer",
@@ -145,6 +221,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
         None => None,
     };
     let mut scene = tracer::loader::load_gltf(scene_path)?;
+    interrupted_in_setup("loading the scene")?;
+    for out in &all_outputs {
+        check_not_input(
+            out,
+            scene
+                .input_files
+                .iter()
+                .map(|(p, _)| (p.as_path(), "scene's file")),
+        )?;
+    }
     for w in &scene.warnings {
         eprintln!("warning: {}: {w}", scene_path.display());
     }
@@ -206,7 +292,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
         None => {
             let provisional = select_camera(&scene, &camera, 4.0 / 3.0)?;
             let aspect = provisional.aspect_ratio().unwrap_or(4.0 / 3.0);
-            ((args.width as f32 / aspect).round() as u32).clamp(1, 65536)
+            let h = (args.width as f64 / aspect as f64).round();
+            if !(1.0..=65536.0).contains(&h) {
+                bail!(
+                    "camera {}: its aspect ratio {aspect} makes a {}x{h} image at --width {}; \
+                     give --height (1 to 65536) or fix the camera's aspect ratio",
+                    provisional.name.as_deref().unwrap_or("unnamed"),
+                    args.width,
+                    args.width
+                );
+            }
+            h as u32
         }
     };
 
@@ -239,7 +335,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         if skip.iter().all(|&s| s) {
             for &f in &frames {
-                println!(
+                crate::say!(
                     "{}: already complete (crop {crop}), skipped",
                     output_of(f).display()
                 );
@@ -257,7 +353,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         } else {
             total_budget(&scene, &btf_settings)
         },
-        scene: MemoryEstimate::scene_bytes(scene_path),
+        scene: MemoryEstimate::scene_bytes(&scene),
     };
     if let Some(avail) = available_bytes()
         && estimate.total() > avail
@@ -275,7 +371,33 @@ pub fn run(args: RenderArgs) -> Result<()> {
         );
     }
 
+    if let Some(d) = &args.btf_tile_cache
+        && d.exists()
+        && !d.is_dir()
+    {
+        bail!(
+            "--btf-tile-cache {}: is not a folder; give a folder for cached tile sets",
+            d.display()
+        );
+    }
     let assigned = assign_btfs(&mut scene, &args.btf, &btf_settings)?;
+    interrupted_in_setup("preparing the BTF materials")?;
+    for a in &assigned {
+        let src = a.material.btf.source();
+        let mut files: Vec<std::path::PathBuf> = (0..src.lights().len() as u32)
+            .flat_map(|l| (0..src.views().len() as u32).filter_map(move |v| src.slice_path(l, v)))
+            .collect();
+        files.push(src.root().join(btf::dataset::MANIFEST_NAME));
+        // A Bonn .btf file is the "slice" of every direction pair: check it once.
+        files.sort();
+        files.dedup();
+        if let TileOrigin::Cached(p) = &a.tiles {
+            files.push(p.clone());
+        }
+        for out in &all_outputs {
+            check_not_input(out, files.iter().map(|f| (f.as_path(), "BTF dataset file")))?;
+        }
+    }
     for a in &assigned {
         let m = &a.material;
         let tiles = match &a.tiles {
@@ -307,17 +429,6 @@ pub fn run(args: RenderArgs) -> Result<()> {
         );
     }
 
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        // A second handler cannot be installed (tests call run twice in one process): ignore that.
-        let _ = ctrlc::set_handler(move || {
-            if c.swap(true, Ordering::SeqCst) {
-                // Second signal: the user means it.
-                std::process::exit(130);
-            }
-        });
-    }
     let settings = RenderSettings {
         width: args.width,
         height,
@@ -353,7 +464,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 let out = with_suffix(&output_of(frame), &suffix);
                 write_image(&film, &out)
                     .with_context(|| format!("could not save {}", out.display()))?;
-                println!(
+                crate::say!(
                     "{}: {:?} AOV {}x{}",
                     out.display(),
                     aov,
@@ -389,10 +500,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     // A sequence keeps its BVH between frames: reused while no triangle moves, else refitted or
     // rebuilt (--bvh-update).
     let keep_bvh = frames.len() > 1 && rig.is_some();
-    // `rebuild` builds every tree as a single-frame run does, so its frames equal `--frame F`
-    // runs byte for byte; a refitted tree traverses in another order, and hits that tie (a ray
-    // through a shared edge) may then pick the other triangle.
-    let mut bvh: Option<(Option<RefitAccel>, Accel)> = None;
+    let mut bvh: Option<(RefitAccel, Accel)> = None;
     for (k, &frame) in frames.iter().enumerate() {
         let change = if k > 0 {
             let t = Instant::now();
@@ -413,19 +521,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if keep_bvh {
             let t = Instant::now();
             match &mut bvh {
-                None => {
-                    bvh = Some(match args.bvh_update {
-                        BvhUpdateArg::Refit => {
-                            let (refit, accel) = RefitAccel::from_scene(&scene);
-                            (Some(refit), accel)
-                        }
-                        BvhUpdateArg::Rebuild => (None, Accel::from_scene(&scene)),
-                    })
-                }
+                None => bvh = Some(RefitAccel::from_scene(&scene)),
                 Some((refit, accel)) if change.triangles > 0 => {
-                    *accel = match refit {
-                        Some(refit) => refit.refit_scene(&scene),
-                        None => Accel::from_scene(&scene),
+                    *accel = match args.bvh_update {
+                        BvhUpdateArg::Refit => refit.refit_scene(&scene),
+                        BvhUpdateArg::Rebuild => Accel::from_scene(&scene),
                     }
                 }
                 Some(_) => {}
@@ -441,6 +541,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
             Some((_, accel)) => tracer::render_with_accel(&scene, accel, &settings, &progress)?,
             None => tracer::render(&scene, &settings, &progress)?,
         };
+        if rendered.interrupted && rendered.sample_counts.iter().all(|&c| c == 0) {
+            bar.finish();
+            // A black image is no "image so far": keep whatever the output was.
+            interrupted_in_setup("building the acceleration structure")?;
+        }
         // A slice that failed to decode mid-render (a corrupt file the validation could not see)
         // makes the image wrong: say which, and keep any earlier output untouched.
         for a in &assigned {
@@ -520,7 +625,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ),
             None => format!("cache: {}", a.material.btf.stats()),
         };
-        println!(
+        crate::say!(
             "btf {}: {} evaluations, {:.2} s in BTF evaluation (summed over threads); {store}",
             a.material.dir.display(),
             calls,
@@ -528,7 +633,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         );
     }
     if frames.len() > 1 {
-        println!(
+        crate::say!(
             "{} frames in {:.2} s ({:.3} s posing, {:.3} s BVH updates by {:?}), scene and BTF data loaded once",
             frames.len(),
             sequence_start.elapsed().as_secs_f64(),

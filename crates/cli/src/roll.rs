@@ -54,18 +54,18 @@ pub fn run(args: &RollArgs) -> Result<()> {
     let elapsed = t0.elapsed();
     let r = tiles.report();
     match &origin {
-        TileOrigin::Identity => println!(
+        TileOrigin::Identity => crate::say!(
             "no synthesis (--btf-tiles 0): the {}×{} sample repeats as it is",
             btf.width(),
             btf.height()
         ),
-        TileOrigin::Cached(p) => println!("tile set read from {}", p.display()),
+        TileOrigin::Cached(p) => crate::say!("tile set read from {}", p.display()),
         TileOrigin::Analysed {
             saved,
             features,
             analysis,
         } => {
-            println!(
+            crate::say!(
                 "analysed in {:.2} s (features {:.2} s, roller {:.2} s: bounds {:.2} s, search {:.2} s, tiles {:.2} s)",
                 elapsed.as_secs_f64(),
                 features.as_secs_f64(),
@@ -75,8 +75,8 @@ pub fn run(args: &RollArgs) -> Result<()> {
                 r.timing.tiles_s
             );
             match saved {
-                Some(p) => println!("tile set cached at {}", p.display()),
-                None => println!(
+                Some(p) => crate::say!("tile set cached at {}", p.display()),
+                None => crate::say!(
                     "warning: could not cache the tile set (dataset folder and user cache are not writable)"
                 ),
             }
@@ -84,20 +84,20 @@ pub fn run(args: &RollArgs) -> Result<()> {
     }
     if !matches!(origin, TileOrigin::Identity) {
         let l = &r.lattices;
-        println!("class: {} ({})", l.class.name(), l.explain());
+        crate::say!("class: {} ({})", l.class.name(), l.explain());
         let show =
             |x: &Option<roller::Lattice>| x.as_ref().map_or("none".to_string(), |l| l.to_string());
-        println!(
+        crate::say!(
             "lattices: fine {}; strongest {}; motif {} ({} autocorrelation peaks)",
             show(&l.fine),
             show(&l.strongest),
             show(&l.motif),
             l.peaks
         );
-        println!("synthesis: {}", r.synthesis);
+        crate::say!("synthesis: {}", r.synthesis);
     }
     if !tiles.is_identity() {
-        println!(
+        crate::say!(
             "tile size {}×{} texels (searched {}..={}, {} sizes), {} source tiles → {} corner tiles",
             tiles.tile_width(),
             tiles.tile_height(),
@@ -107,16 +107,17 @@ pub fn run(args: &RollArgs) -> Result<()> {
             tiles.colours(),
             tiles.tile_count()
         );
-        println!(
+        crate::say!(
             "seam cost q = {:.3} (toroidal cuts; 0 = perfect wrap, 1 = a natural neighbour step), cross seams {:.3}",
-            r.seam_cost, r.corner_seam_cost
+            r.seam_cost,
+            r.corner_seam_cost
         );
         if let (Some(px), Some(py)) = (r.period[0], r.period[1]) {
-            println!("axis periods {px}×{py} texels");
+            crate::say!("axis periods {px}×{py} texels");
         }
     }
     if !matches!(origin, TileOrigin::Identity) {
-        println!(
+        crate::say!(
             "result: cross-seam cost {:.3} (seams between different sources, per step, 1 = a natural neighbour step; \
              0 = one source), repetition {:.3} (correlation of the enlarged texture at the {}×{} sample period; \
              plain repetition = 1)",
@@ -153,7 +154,7 @@ pub fn run(args: &RollArgs) -> Result<()> {
         film.set((i % width) as u32, (i / width) as u32, c);
     }
     tracer::image_io::write_image(&film, &args.output)?;
-    println!(
+    crate::say!(
         "wrote {} ({}×{}: synthesis left, plain repetition right)",
         args.output.display(),
         width,

@@ -69,6 +69,23 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         "exr" => FileKind::Exr,
         other => bail!("--format {other}: use jpg, png or exr"),
     };
+    // The help promises an empty or absent folder: writing into a dataset would overwrite its
+    // btf.json and some slices and leave the others stale.
+    if let Ok(mut entries) = std::fs::read_dir(&args.out_dir)
+        && let Some(Ok(first)) = entries.next()
+    {
+        bail!(
+            "{}: the folder is not empty (it holds {}); synth writes a new dataset: give an empty or new folder",
+            args.out_dir.display(),
+            first.file_name().to_string_lossy()
+        );
+    }
+    if args.out_dir.exists() && !args.out_dir.is_dir() {
+        bail!(
+            "{}: exists and is not a folder; give an empty or new folder",
+            args.out_dir.display()
+        );
+    }
     let lights = parse_directions(&args.directions)?;
     let views = match &args.views {
         Some(v) => parse_directions(v)?,
@@ -85,7 +102,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         write_manifest: true,
     };
     let report = btf::synthesize(&args.out_dir, &opts)?;
-    println!("{report}");
+    crate::say!("{report}");
     Ok(())
 }
 

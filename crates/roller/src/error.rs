@@ -19,6 +19,9 @@ pub enum RollerError {
         /// The operating-system error.
         source: std::io::Error,
     },
+    /// The tile-set path is not a regular file, or is larger than any tile set.
+    #[error(transparent)]
+    Input(#[from] fileio::InputError),
     /// The tile-set file is not one we wrote, is truncated or was altered.
     #[error("tile set {} is corrupt ({reason}); delete it and rerun `btf-trace roll`", path.display())]
     Corrupt {

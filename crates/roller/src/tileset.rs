@@ -17,6 +17,10 @@ pub const FORMAT_VERSION: u32 = 3;
 pub const ANALYSIS_VERSION: u32 = 3;
 const MAGIC: &[u8; 8] = b"BTFROLL\0";
 
+/// The largest tile-set file read: a set stores a header and a few bytes per texel of its
+/// tiles (about 2 MiB for six tiles of 512²), so anything beyond this is not one of ours.
+pub const MAX_TILESET_BYTES: u64 = 256 << 20;
+
 /// A complete tile set: the enlarged texture at integer texel (x, y) is the sample texel
 /// [`TileSet::lookup`]`(x, y)`, for every slice alike.
 ///
@@ -304,13 +308,10 @@ impl TileSet {
         })
     }
 
-    /// Reads a set written by [`TileSet::save`]; fails unless its fingerprint is
+    /// Reads a set written by [`TileSet::save`] (at most [`MAX_TILESET_BYTES`]); fails unless its fingerprint is
     /// `expected_fingerprint` and the file is intact.
     pub fn load(path: &Path, expected_fingerprint: u64) -> Result<TileSet, RollerError> {
-        let bytes = std::fs::read(path).map_err(|source| RollerError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = fileio::read_limited(path, "tile-set file", MAX_TILESET_BYTES)?;
         let corrupt = |reason: String| RollerError::Corrupt {
             path: path.to_path_buf(),
             reason,

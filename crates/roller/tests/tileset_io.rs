@@ -91,8 +91,11 @@ fn load_rejects_other_fingerprints_and_corrupt_files() {
         }
     }
     match TileSet::load(&dir.join("missing.roller"), 42) {
-        Err(RollerError::Io { path, .. }) => assert!(path.ends_with("missing.roller")),
-        other => panic!("expected Io, got {other:?}"),
+        // A missing file is refused by the bounded reader (fileio), naming it.
+        Err(RollerError::Input(fileio::InputError::Io { path, .. })) => {
+            assert!(path.ends_with("missing.roller"))
+        }
+        other => panic!("expected an I/O error naming the file, got {other:?}"),
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

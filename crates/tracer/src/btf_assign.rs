@@ -247,6 +247,23 @@ pub fn assign_btfs(
                 .find(|(m, _)| *m as usize == i)
                 .map(|(_, d)| scene_dir.join(d)),
         };
+        // A hint of "/" (or one climbing to the root) would scan the whole file system for
+        // slice names: a folder with no parent is never a dataset.
+        if named.is_none()
+            && global.is_none()
+            && let Some(d) = &chosen[i]
+            && std::fs::canonicalize(d).is_ok_and(|c| c.parent().is_none())
+        {
+            return Err(TracerError::Scene {
+                path: scene.source.clone(),
+                message: format!(
+                    "material {}: extras.btf names {}, the root of the file system, not a BTF \
+                     dataset folder; name the dataset's own folder, relative to the scene (e.g. \"btf/wood\")",
+                    names[i],
+                    d.display()
+                ),
+            });
+        }
     }
     // The default material (added for primitives without one) keeps glTF PBR under `--btf DIR`:
     // it is not a material the user made.
@@ -318,6 +335,17 @@ pub fn assign_btfs(
             interpolation: d.interpolation,
             ..BtfOptions::default()
         };
+        // Materials whose dataset came from the scene file's extras.btf (no --btf for them).
+        let hinted: Vec<usize> = (0..chosen.len())
+            .filter(|&i| chosen[i].as_ref().is_some_and(|c| same_dir(c, &d.dir)))
+            .filter(|&i| {
+                let named = scene.materials[i]
+                    .name
+                    .as_deref()
+                    .is_some_and(|n| assignments.iter().any(|a| a.material.as_deref() == Some(n)));
+                !named && global.is_none()
+            })
+            .collect();
         let btf = Btf::open(&d.dir, opts).map_err(|e| match (&e, d.own_budget, sharing) {
             (btf::BtfError::BudgetTooSmall { .. }, None, n) if n > 1 => TracerError::Settings(format!(
                 "{e} (--btf-cache is shared evenly by the render's {n} BTF datasets: raise it to at least {n} times that)"
@@ -331,6 +359,15 @@ pub fn assign_btfs(
                     .unwrap_or("?"),
                 scene.source.display()
             )),
+            // A dataset named by the scene file: say which material of which scene named it.
+            _ if !hinted.is_empty() => TracerError::Scene {
+                path: scene.source.clone(),
+                message: format!(
+                    "material {} names the BTF dataset {} in extras.btf: {e}",
+                    hinted.iter().map(|&i| names[i].as_str()).collect::<Vec<_>>().join(", "),
+                    d.dir.display()
+                ),
+            },
             _ => TracerError::Btf(e),
         })?;
         opened.push((d, budget, Arc::new(btf)));

@@ -144,15 +144,16 @@ fn dataset_id(btf: &Btf) -> Result<String, crate::TracerError> {
     let (l, v) = btf.frontal();
     let frontal = src.decode(l, v)?;
     // FNV-1a over the frontal slice's texels: cheap, and different data almost surely differ.
-    let mut fnv = roller::hash::Fnv1a64::new();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for y in 0..src.height() {
         for x in 0..src.width() {
             for c in frontal.texel(x, y) {
-                fnv.write(&c.to_bits().to_le_bytes());
+                for b in c.to_bits().to_le_bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+                }
             }
         }
     }
-    let h = fnv.finish();
     Ok(format!(
         "frontal {h:016x} | {} | {} bytes | {}x{} | {}x{} slices | pairs {:?} | components {COMPONENTS}",
         src.format_name(),
@@ -162,6 +163,14 @@ fn dataset_id(btf: &Btf) -> Result<String, crate::TracerError> {
         src.lights().len(),
         src.views().len(),
         feature_pairs(btf),
+    ))
+}
+
+fn explicit_cache_error(d: &Path, e: String) -> crate::TracerError {
+    crate::TracerError::Settings(format!(
+        "--btf-tile-cache {}: cannot store the tile set there ({e}); give a writable folder \
+         or leave the option out",
+        d.display()
     ))
 }
 
@@ -207,6 +216,11 @@ pub fn tile_set(
         seed: opts.seed,
         ..AnalysisParams::default()
     };
+    // An explicit folder is a request: failing it silently would redo the analysis on every
+    // render without saying why. Checked before the analysis, which may take a while.
+    if let Some(d) = &opts.cache_dir {
+        std::fs::create_dir_all(d).map_err(|e| explicit_cache_error(d, e.to_string()))?;
+    }
     let fp = roller::fingerprint(&dataset_id(btf)?, &params);
     let file = format!("tiles-{fp:016x}.roll");
     let dirs = candidate_dirs(src.root(), opts);
@@ -228,10 +242,17 @@ pub fn tile_set(
     let analysis_time = t1.elapsed();
     tiles.set_fingerprint(fp);
     let mut saved = None;
-    for d in &dirs {
-        if std::fs::create_dir_all(d).is_ok() && tiles.save(&d.join(&file)).is_ok() {
-            saved = Some(d.join(&file));
-            break;
+    if let Some(d) = &opts.cache_dir {
+        tiles
+            .save(&d.join(&file))
+            .map_err(|e| explicit_cache_error(d, e.to_string()))?;
+        saved = Some(d.join(&file));
+    } else {
+        for d in &dirs {
+            if std::fs::create_dir_all(d).is_ok() && tiles.save(&d.join(&file)).is_ok() {
+                saved = Some(d.join(&file));
+                break;
+            }
         }
     }
     Ok((

@@ -10,6 +10,7 @@ use crate::distribution::Distribution2D;
 use crate::sampling::uniform_sphere;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+use std::path::Path;
 
 /// A sampled environment direction.
 #[derive(Clone, Copy, Debug)]
@@ -47,6 +48,43 @@ impl Default for Environment {
 }
 
 impl LatLongMap {
+    /// Reads a lat-long map from an EXR file ([`crate::image_io::read_exr_rgb`]'s bounds), refusing
+    /// NaN, infinite or negative radiance the way BTF slices are refused: such values come from a
+    /// broken HDR merge, and one of them poisons every pixel that sees the sky.
+    pub fn from_exr(path: &Path) -> crate::error::Result<LatLongMap> {
+        let bytes =
+            fileio::read_limited(path, "environment map", crate::image_io::MAX_EXR_FILE_BYTES)?;
+        LatLongMap::from_exr_bytes(&bytes, path)
+    }
+
+    /// [`LatLongMap::from_exr`] on the bytes of the file; `path` names it in errors.
+    pub fn from_exr_bytes(bytes: &[u8], path: &Path) -> crate::error::Result<LatLongMap> {
+        let (w, h, texels) = crate::image_io::read_exr_rgb_bytes(bytes, path)?;
+        let bad = texels
+            .iter()
+            .enumerate()
+            .find(|(_, c)| !c.is_finite() || c.min_element() < 0.0);
+        if let Some((i, c)) = bad {
+            let count = texels
+                .iter()
+                .filter(|c| !c.is_finite() || c.min_element() < 0.0)
+                .count();
+            return Err(crate::TracerError::Image {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{count} of {} pixels hold NaN, infinite or negative radiance (the first at x {}, y {}: \
+                     {:?}); an environment map must hold finite, non-negative radiance: fix the HDR merge \
+                     or clamp the map (btf-trace does not alter inputs)",
+                    texels.len(),
+                    i % w,
+                    i / w,
+                    c.to_array()
+                ),
+            });
+        }
+        Ok(LatLongMap::new(w, h, texels))
+    }
+
     /// A map from row-major linear RGB texels (row 0 = zenith).
     pub fn new(width: usize, height: usize, texels: Vec<Vec3>) -> LatLongMap {
         let weights: Vec<f32> = (0..height)

@@ -64,6 +64,9 @@ pub enum TracerError {
     /// The render settings are inconsistent with the scene.
     #[error("{0}")]
     Settings(String),
+    /// An input file that cannot be read: not a regular file, beyond its size limit, truncated.
+    #[error(transparent)]
+    Input(#[from] fileio::InputError),
     /// A BTF dataset could not be opened or read.
     #[error(transparent)]
     Btf(#[from] btf::BtfError),

@@ -32,6 +32,80 @@ impl OutputFormat {
     }
 }
 
+/// Temporary files being written now, so that a process that must exit at once (a second
+/// Ctrl-C) can remove them instead of leaving hidden files behind.
+static TEMPORARIES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Removes every temporary image file this process is writing (for signal handlers that exit
+/// immediately: the destination files stay as they were).
+pub fn remove_temporaries() {
+    let list = match TEMPORARIES.lock() {
+        Ok(l) => l.clone(),
+        Err(poisoned) => poisoned.into_inner().clone(),
+    };
+    for p in list {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+fn track(tmp: &Path, on: bool) {
+    let mut list = match TEMPORARIES.lock() {
+        Ok(l) => l,
+        Err(poisoned) => poisoned.into_inner(),
+    };
+    list.retain(|p| p != tmp);
+    if on {
+        list.push(tmp.to_path_buf());
+    }
+}
+
+/// Checks before rendering that `path` can be written the way [`write_image`] will write it:
+/// the format is known, and a temporary file of the name it will use can be created (and is
+/// removed again) in the destination folder, which catches a name too long for the file
+/// system, a missing or read-only folder.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let format = OutputFormat::from_path(path)?;
+    if let Some(kind) = fileio::not_regular_kind(path) {
+        return Err(TracerError::Output {
+            path: path.to_path_buf(),
+            message: format!(
+                "is {kind}, not an image file; writing the image would replace it: choose another -o name"
+            ),
+        });
+    }
+    let tmp = temp_path(
+        path,
+        if format == OutputFormat::Exr {
+            "exr"
+        } else {
+            "png"
+        },
+    );
+    let too_long = path.file_name().is_some_and(|n| n.len() > 255);
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&tmp);
+            Ok(())
+        }
+        Err(e) => Err(TracerError::Output {
+            path: path.to_path_buf(),
+            message: if too_long || e.raw_os_error() == Some(36) {
+                "the file name is too long for the file system (at most 255 bytes, and btf-trace \
+                 writes through a temporary name about 20 bytes longer): choose a shorter -o name"
+                    .into()
+            } else {
+                format!(
+                    "cannot create a file in the output folder ({e}); choose a writable -o path"
+                )
+            },
+        }),
+    }
+}
+
 /// A temporary path next to `path` (same folder, so the rename is atomic on one file system).
 fn temp_path(path: &Path, tag: &str) -> PathBuf {
     let name = path
@@ -74,6 +148,7 @@ pub fn write_image_part(film: &Film, path: &Path, info: Option<&PartInfo>) -> Re
             "png"
         },
     );
+    track(&tmp, true);
     let result = match format {
         OutputFormat::Exr => write_exr_to(film, &tmp, info),
         OutputFormat::Png => write_png_to(film, &tmp),
@@ -87,6 +162,7 @@ pub fn write_image_part(film: &Film, path: &Path, info: Option<&PartInfo>) -> Re
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
+    track(&tmp, false);
     result.map_err(|e| match e {
         TracerError::Output { message, .. } => TracerError::Output {
             path: path.to_path_buf(),
@@ -152,27 +228,97 @@ fn write_png_to(film: &Film, tmp: &Path) -> Result<()> {
         })
 }
 
+/// The largest EXR file read (environment maps, reference images), in bytes.
+pub const MAX_EXR_FILE_BYTES: u64 = 4 << 30;
+
+/// The most texels an EXR read here may have (16384 × 8192, a 16K lat-long map; 1.5 GiB as
+/// float RGB): a header claiming more is refused before anything is allocated for it.
+pub const MAX_EXR_TEXELS: u64 = 1 << 27;
+
 /// Reads the first RGB(A) layer of an EXR file as linear RGB (row-major, row 0 at the top):
-/// (width, height, texels).
+/// (width, height, texels). Regular files only, within [`MAX_EXR_FILE_BYTES`] and
+/// [`MAX_EXR_TEXELS`].
 pub fn read_exr_rgb(path: &Path) -> Result<(usize, usize, Vec<Vec3>)> {
-    use exr::prelude::*;
-    let img = read_first_rgba_layer_from_file(
-        path,
-        |res, _| {
-            (
-                res.width(),
-                res.height(),
-                vec![Vec3::ZERO; res.width() * res.height()],
-            )
-        },
-        |(w, _, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            px[pos.y() * *w + pos.x()] = Vec3::new(r, g, b)
-        },
-    )
-    .map_err(|e| TracerError::Image {
+    let bytes = fileio::read_limited(path, "EXR image", MAX_EXR_FILE_BYTES)?;
+    read_exr_rgb_bytes(&bytes, path)
+}
+
+/// Checks an EXR file's headers before decoding: the first layer's size within
+/// [`MAX_EXR_TEXELS`], and the declared chunks against the bytes given (every chunk takes at
+/// least 16 bytes: an offset-table entry, a coordinate and a size), so a forged header cannot
+/// make the decoder allocate what the file does not hold.
+fn check_exr_header(bytes: &[u8], path: &Path) -> Result<()> {
+    let err = |message: String| TracerError::Image {
         path: path.to_path_buf(),
-        message: format!("{e} (give an OpenEXR file with R, G and B channels)"),
-    })?;
+        message,
+    };
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(|e| {
+            err(format!(
+                "{e} (the file is damaged, truncated or not OpenEXR: give an OpenEXR file with R, G and B channels)"
+            ))
+        })?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| err("the file has no layer".into()))?;
+    let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+    // Every layer, not only the first: the decoder picks the first one with RGB channels.
+    for layer in &meta.headers {
+        let (w, h) = (layer.layer_size.0 as u64, layer.layer_size.1 as u64);
+        if w == 0 || h == 0 || w.saturating_mul(h) > MAX_EXR_TEXELS {
+            return Err(err(format!(
+                "the header declares {w}×{h} pixels; an EXR read here must have between 1 and \
+                 {MAX_EXR_TEXELS} pixels (16384×8192): resample it"
+            )));
+        }
+    }
+    let min_bytes = fileio::exr_min_len(meta.headers.iter().map(|h| h.chunk_count as u64).sum());
+    if (bytes.len() as u64) < min_bytes {
+        return Err(err(format!(
+            "the header declares {w}×{h} pixels in chunks that need at least {min_bytes} bytes, \
+             but the file has {}; it is truncated or its header is damaged",
+            bytes.len()
+        )));
+    }
+    Ok(())
+}
+
+/// [`read_exr_rgb`] on the bytes of an EXR file; `path` names it in errors. The header's
+/// declared size is checked against [`MAX_EXR_TEXELS`] and against the bytes given (every chunk
+/// takes at least 16 bytes: an offset-table entry, a coordinate and a size) before decoding.
+pub fn read_exr_rgb_bytes(bytes: &[u8], path: &Path) -> Result<(usize, usize, Vec<Vec3>)> {
+    use exr::prelude::*;
+    let err = |message: String| TracerError::Image {
+        path: path.to_path_buf(),
+        message,
+    };
+    check_exr_header(bytes, path)?;
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| {
+                (
+                    res.width(),
+                    res.height(),
+                    vec![Vec3::ZERO; res.width() * res.height()],
+                )
+            },
+            |(w, _, px): &mut (usize, usize, Vec<Vec3>),
+             pos: Vec2<usize>,
+             (r, g, b, _a): (f32, f32, f32, f32)| {
+                px[pos.y() * *w + pos.x()] = Vec3::new(r, g, b)
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| {
+            err(format!(
+                "{e} (give an OpenEXR file with R, G and B channels)"
+            ))
+        })?;
     let (w, h, px) = img.layer_data.channel_data.pixels;
     Ok((w, h, px))
 }
@@ -185,6 +331,8 @@ pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
         path: path.to_path_buf(),
         message,
     };
+    let bytes = fileio::read_limited(path, "EXR part", MAX_EXR_FILE_BYTES)?;
+    check_exr_header(&bytes, path)?;
     let img = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -200,7 +348,7 @@ pub fn read_exr_part(path: &Path) -> Result<(PartInfo, Film)> {
         .first_valid_layer()
         .all_attributes()
         .pedantic()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(&bytes))
         .map_err(|e| {
             bad(format!(
                 "{e} (the file is damaged or truncated: render the part again)"

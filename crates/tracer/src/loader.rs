@@ -16,7 +16,7 @@ use crate::error::{Result, TracerError};
 use crate::light::PunctualLight;
 use crate::material::{Material, MaterialSlot, PbrMaterial};
 use crate::scene::{MeshData, Scene, SceneBuilder, triangle_geometry};
-use crate::texture::{Image, Texels, TextureRef, TextureTransform, Wrap};
+use crate::texture::{Image, TextureRef, TextureTransform, Wrap};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::mesh::Mode;
 use rayon::prelude::*;
@@ -31,10 +31,7 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
 
 /// Loads a `.gltf` or `.glb` file.
 pub fn load_gltf(path: &Path) -> Result<Scene> {
-    let bytes = std::fs::read(path).map_err(|e| TracerError::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
+    let bytes = fileio::read_limited(path, "scene", crate::gltf_import::MAX_SCENE_BYTES)?;
     let base = path
         .parent()
         .map(Path::to_path_buf)
@@ -112,31 +109,8 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
     };
     check_required(&gltf.document)?;
     let doc = gltf.document;
-    for buffer in doc.buffers() {
-        if let gltf::buffer::Source::Uri(uri) = buffer.source()
-            && !uri.starts_with("data:")
-            && let Some(base) = base
-        {
-            let file = base.join(
-                urlencoding::decode(uri)
-                    .map(|c| c.into_owned())
-                    .unwrap_or_else(|_| uri.to_string()),
-            );
-            if !file.is_file() {
-                return Err(gltf_err(format!(
-                    "buffer {} refers to {uri}, which is not at {}; copy the .bin file next to the scene or re-export as .glb",
-                    buffer.index(),
-                    file.display()
-                )));
-            }
-        }
-    }
-    let buffers = gltf::import_buffers(&doc, base, gltf.blob).map_err(|e| {
-        gltf_err(format!(
-            "cannot load buffers: {e} (check that the .bin files are next to it)"
-        ))
-    })?;
-    let images = load_images(&doc, base, &buffers, path)?;
+    let (buffers, buffer_files) = crate::gltf_import::import_buffers(&doc, base, gltf.blob, path)?;
+    let (images, image_files) = load_images(&doc, base, &buffers, path)?;
     let mut animation_warnings = Vec::new();
     let animations =
         crate::animation::read_animations(&doc, &buffers, path, &mut animation_warnings)?;
@@ -146,6 +120,12 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         b.add_image(img);
     }
     for m in doc.materials() {
+        if let Some(message) = crate::gltf_checks::material_error(&m) {
+            return Err(TracerError::Scene {
+                path: path.to_path_buf(),
+                message,
+            });
+        }
         let (hint, params) = btf_hint(&m, path)?;
         let slot = b.add_material(convert_material(m));
         if let Some(dir) = hint {
@@ -170,6 +150,7 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
             message: "the file has no scene to render; add a scene with nodes".into(),
         })?;
     let shared_budget = scene_btf_cache(&scene, path)?;
+    crate::node_graph::check_node_graph(&doc, &scene, path)?;
     let mut ctx = LoadCtx {
         buffers: &buffers,
         builder: b,
@@ -179,6 +160,7 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         error: None,
         node_path: Vec::new(),
         rig: (!animations.is_empty()).then(crate::pose::RigBuilder::default),
+        triangles: 0,
     };
     for node in scene.nodes() {
         ctx.visit(&node, Mat4::IDENTITY, 0);
@@ -189,6 +171,13 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
     let rig = ctx.rig.take();
     let mut scene = ctx.builder.build();
     scene.btf_cache = shared_budget;
+    if base.is_some() {
+        scene
+            .input_files
+            .push((path.to_path_buf(), bytes.len() as u64));
+    }
+    scene.input_files.extend(buffer_files);
+    scene.input_files.extend(image_files);
     scene.warnings.append(&mut animation_warnings);
     if let Some(rig) = rig {
         let rig = rig.finish(crate::pose::rest_nodes(&doc), animations, &mut scene);
@@ -198,17 +187,6 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
         scene
             .warnings
             .push("skins are ignored (meshes are rendered unskinned)".into());
-    }
-    // Default weights (`mesh.weights`) would deform a mesh even without an animation: say so.
-    let morphed = doc
-        .meshes()
-        .filter(|m| m.primitives().any(|p| p.morph_targets().next().is_some()))
-        .count();
-    if morphed > 0 {
-        scene.warnings.push(format!(
-            "morph targets of {morphed} mesh(es) are ignored (rendered in their base shape, whatever \
-             the weights)"
-        ));
     }
     for m in doc.materials() {
         if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
@@ -222,13 +200,14 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
     Ok(scene)
 }
 
-/// Decodes every image of the document in parallel.
+/// Decodes every image of the document in parallel: the images and the files read, with their
+/// sizes.
 fn load_images(
     doc: &gltf::Document,
     base: Option<&Path>,
     buffers: &[gltf::buffer::Data],
     path: &Path,
-) -> Result<Vec<Image>> {
+) -> Result<(Vec<Image>, Vec<crate::gltf_import::InputFile>)> {
     // gltf 1.4.1 `Image::source` unwraps a missing mimeType (bufferView images) or uri (found by
     // the `scene` fuzz target): the spec requires them, so refuse the file before asking.
     for (i, img) in doc.as_json().images.iter().enumerate() {
@@ -243,7 +222,7 @@ fn load_images(
         });
     }
     let sources: Vec<gltf::Image> = doc.images().collect();
-    sources
+    let loaded: Vec<(Image, Option<(std::path::PathBuf, u64)>)> = sources
         .par_iter()
         .map(|img| {
             // gltf 1.4.1 slices the buffer unchecked for bufferView images (found by the `scene`
@@ -265,96 +244,19 @@ fn load_images(
                     });
                 }
             }
-            let data =
-                gltf::image::Data::from_source(img.source(), base, buffers).map_err(|e| {
-                    TracerError::Image {
-                        path: path.to_path_buf(),
-                        message: format!(
-                            "image {} ({}): {e} (only PNG and JPEG textures are supported)",
-                            img.index(),
-                            img.name().unwrap_or("unnamed")
-                        ),
-                    }
-                })?;
-            convert_image(data).ok_or_else(|| TracerError::Image {
-                path: path.to_path_buf(),
-                message: format!("image {}: pixel data does not match its size", img.index()),
-            })
+            let (bytes, file) = crate::gltf_import::image_bytes(img, base, buffers, path)?;
+            let name = format!("image {} ({})", img.index(), img.name().unwrap_or("unnamed"));
+            let image = crate::gltf_import::decode_texture(&bytes, &name, path)?;
+            Ok((image, file.map(|f| (f, bytes.len() as u64))))
         })
-        .collect()
-}
-
-fn convert_image(d: gltf::image::Data) -> Option<Image> {
-    use gltf::image::Format as F;
-    let n = d.width as usize * d.height as usize;
-    let texels = match d.format {
-        F::R8 | F::R8G8 | F::R8G8B8 | F::R8G8B8A8 => {
-            let c = match d.format {
-                F::R8 => 1,
-                F::R8G8 => 2,
-                F::R8G8B8 => 3,
-                _ => 4,
-            };
-            if d.pixels.len() < n * c {
-                return None;
-            }
-            Texels::Rgba8(
-                d.pixels
-                    .chunks_exact(c)
-                    .take(n)
-                    .map(|p| match c {
-                        1 => [p[0], p[0], p[0], 255],
-                        2 => [p[0], p[0], p[0], p[1]],
-                        3 => [p[0], p[1], p[2], 255],
-                        _ => [p[0], p[1], p[2], p[3]],
-                    })
-                    .collect(),
-            )
-        }
-        F::R16 | F::R16G16 | F::R16G16B16 | F::R16G16B16A16 => {
-            let c = match d.format {
-                F::R16 => 1,
-                F::R16G16 => 2,
-                F::R16G16B16 => 3,
-                _ => 4,
-            };
-            if d.pixels.len() < n * c * 2 {
-                return None;
-            }
-            let v: Vec<f32> = d
-                .pixels
-                .chunks_exact(2)
-                .map(|b| u16::from_ne_bytes([b[0], b[1]]) as f32 / 65535.0)
-                .collect();
-            Texels::RgbaF32(v.chunks_exact(c).take(n).map(expand).collect())
-        }
-        F::R32G32B32FLOAT | F::R32G32B32A32FLOAT => {
-            let c = if d.format == F::R32G32B32FLOAT { 3 } else { 4 };
-            if d.pixels.len() < n * c * 4 {
-                return None;
-            }
-            let v: Vec<f32> = d
-                .pixels
-                .chunks_exact(4)
-                .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            Texels::RgbaF32(v.chunks_exact(c).take(n).map(expand).collect())
-        }
-    };
-    Some(Image {
-        width: d.width,
-        height: d.height,
-        texels,
-    })
-}
-
-fn expand(p: &[f32]) -> [f32; 4] {
-    match p.len() {
-        1 => [p[0], p[0], p[0], 1.0],
-        2 => [p[0], p[0], p[0], p[1]],
-        3 => [p[0], p[1], p[2], 1.0],
-        _ => [p[0], p[1], p[2], p[3]],
+        .collect::<Result<_>>()?;
+    let mut files = Vec::new();
+    let mut images = Vec::new();
+    for (image, file) in loaded {
+        images.push(image);
+        files.extend(file);
     }
+    Ok((images, files))
 }
 
 fn wrap(m: gltf::texture::WrappingMode) -> Wrap {
@@ -531,13 +433,23 @@ struct LoadCtx<'a> {
     node_path: Vec<u32>,
     /// Where each node's content went, for posing animation frames (animated files only).
     rig: Option<crate::pose::RigBuilder>,
+    /// Triangles instanced so far, against [`MAX_TRIANGLES`].
+    triangles: u64,
 }
+
+/// The most triangles a scene may instance (about 13 GiB of geometry and BVH at ~200 bytes
+/// each): a file of a few kilobytes can place one big mesh under many nodes, and is refused
+/// before the geometry is built rather than after memory runs out.
+pub const MAX_TRIANGLES: u64 = 1 << 26;
 
 /// Node hierarchies deeper than this are cyclic or broken.
 const MAX_DEPTH: usize = 256;
 
 impl LoadCtx<'_> {
     fn visit(&mut self, node: &gltf::Node, parent: Mat4, depth: usize) {
+        if self.error.is_some() {
+            return;
+        }
         if depth > MAX_DEPTH {
             self.builder.warn(format!(
                 "node {}: hierarchy deeper than {MAX_DEPTH}; subtree skipped",
@@ -571,6 +483,10 @@ impl LoadCtx<'_> {
             self.bind(world, target);
         }
         if let Some(cam) = node.camera() {
+            if let Some(message) = crate::gltf_checks::camera_error(&cam, &world) {
+                self.fail(format!("node {}: {message}", node.index()));
+                return;
+            }
             let target = crate::pose::Target::Camera(self.builder.camera_count() as u32);
             self.bind(world, target);
             let projection = match cam.projection() {
@@ -591,6 +507,10 @@ impl LoadCtx<'_> {
             });
         }
         if let Some(light) = node.light() {
+            if let Some(message) = crate::gltf_checks::light_error(&light) {
+                self.fail(format!("node {}: {message}", node.index()));
+                return;
+            }
             let position = world.w_axis.truncate();
             let direction = (-world.z_axis.truncate()).normalize_or(Vec3::NEG_Z);
             let power = Vec3::from_array(light.color()) * light.intensity();
@@ -722,6 +642,15 @@ impl LoadCtx<'_> {
                 .map(|i| [flat[0], flat[i - 1], flat[i]])
                 .collect(),
         };
+        self.triangles += tris.len() as u64;
+        if self.triangles > MAX_TRIANGLES {
+            self.fail(format!(
+                "mesh {mesh_name}: the scene instances more than {MAX_TRIANGLES} triangles (its nodes \
+                 place meshes {} triangles so far); simplify the scene or split it",
+                self.triangles
+            ));
+            return;
+        }
         let m3 = Mat3::from_mat4(world);
         let det = m3.determinant();
         let normal_m = if det.abs() > 1e-30 {

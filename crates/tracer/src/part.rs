@@ -298,7 +298,12 @@ fn unescape(s: &str) -> String {
 /// loader reports it). Extra `(label, path)` files — an environment map — are hashed after.
 /// BTF datasets are named in the settings, not hashed: they are gigabytes.
 pub fn scene_hash(scene: &Path, extra: &[&Path]) -> std::io::Result<String> {
-    let bytes = std::fs::read(scene)?;
+    // Bounded the way the loader reads: regular files only, each within its limit; a buffer
+    // hashes the `byteLength` bytes the loader reads, not a longer (perhaps sparse) file.
+    let read = |path: &Path, what: &str, limit: u64| {
+        fileio::read_limited(path, what, limit).map_err(std::io::Error::other)
+    };
+    let bytes = read(scene, "scene", crate::gltf_import::MAX_SCENE_BYTES)?;
     let mut h = Sha256::new();
     h.update(b"scene\0");
     h.update((bytes.len() as u64).to_le_bytes());
@@ -308,14 +313,14 @@ pub fn scene_hash(scene: &Path, extra: &[&Path]) -> std::io::Result<String> {
         let uris = doc
             .buffers()
             .filter_map(|b| match b.source() {
-                gltf::buffer::Source::Uri(u) => Some(u.to_string()),
+                gltf::buffer::Source::Uri(u) => Some((u.to_string(), Some(b.length() as u64))),
                 gltf::buffer::Source::Bin => None,
             })
             .chain(doc.images().filter_map(|i| match i.source() {
-                gltf::image::Source::Uri { uri, .. } => Some(uri.to_string()),
+                gltf::image::Source::Uri { uri, .. } => Some((uri.to_string(), None)),
                 gltf::image::Source::View { .. } => None,
             }));
-        for uri in uris {
+        for (uri, length) in uris {
             // Data URIs are part of the file's bytes already.
             if uri.starts_with("data:") {
                 continue;
@@ -325,14 +330,25 @@ pub fn scene_hash(scene: &Path, extra: &[&Path]) -> std::io::Result<String> {
             let decoded = urlencoding::decode(&uri)
                 .map(|c| c.into_owned())
                 .unwrap_or(uri);
-            if let Ok(data) = std::fs::read(dir.join(&decoded)) {
+            let file = dir.join(&decoded);
+            let data = match length {
+                Some(n) => {
+                    fileio::read_prefix(&file, "buffer", n, crate::gltf_import::MAX_BUFFER_BYTES)
+                }
+                None => fileio::read_limited(
+                    &file,
+                    "texture",
+                    crate::gltf_import::MAX_TEXTURE_FILE_BYTES,
+                ),
+            };
+            if let Ok(data) = data {
                 h.update((data.len() as u64).to_le_bytes());
                 h.update(&data);
             }
         }
     }
     for path in extra {
-        let data = std::fs::read(path)?;
+        let data = read(path, "input", crate::image_io::MAX_EXR_FILE_BYTES)?;
         h.update(b"extra\0");
         h.update((data.len() as u64).to_le_bytes());
         h.update(&data);

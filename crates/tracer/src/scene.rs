@@ -90,6 +90,9 @@ pub struct Scene {
     /// The node hierarchy and animations of an animated file (see [`crate::pose`]); `None` when
     /// the file has no animations.
     pub rig: Option<std::sync::Arc<crate::pose::Rig>>,
+    /// The files read to load it (scene file, external buffers, textures) with the bytes read
+    /// from each: what the memory guard scales, and what an output must never overwrite.
+    pub input_files: Vec<(PathBuf, u64)>,
 }
 
 /// Where a primitive's triangles came from.

@@ -96,19 +96,30 @@ fn hundred_thousand_point_lights_cost_about_one() {
         );
         (total, out.film)
     };
-    // Interleaved, fastest of seven each: the machine may be loaded by other work.
+    // Interleaved, fastest of seven each: the machine may be loaded by other work. Each pair's
+    // own ratio is printed too, so that a run shows the spread (`bench/many_lights.sh`).
     let (mut t1, mut tn) = (Duration::MAX, Duration::MAX);
     let (mut f1, mut fnn) = (None, None);
+    let mut pairs = Vec::new();
     for _ in 0..7 {
-        let (t, f) = time(&one);
-        t1 = t1.min(t);
+        let (a, f) = time(&one);
+        t1 = t1.min(a);
         f1 = Some(f);
-        let (t, f) = time(&many);
-        tn = tn.min(t);
+        let (b, f) = time(&many);
+        tn = tn.min(b);
         fnn = Some(f);
+        pairs.push(b.as_secs_f64() / a.as_secs_f64());
     }
+    pairs.sort_by(f64::total_cmp);
     let ratio = tn.as_secs_f64() / t1.as_secs_f64();
     println!("1 light {t1:?}, {LIGHTS} lights {tn:?}: ratio {ratio:.2}");
+    println!(
+        "pair ratios: min {:.2}, median {:.2}, max {:.2} (of {})",
+        pairs[0],
+        pairs[pairs.len() / 2],
+        pairs[pairs.len() - 1],
+        pairs.len()
+    );
     // Timing on a shared, loaded machine is not reproducible enough for CI: the bound is checked
     // when asked for (`BTF_TRACE_TIMING=1`), the ratio is always printed.
     if std::env::var_os("BTF_TRACE_TIMING").is_some() {

@@ -19,7 +19,7 @@ use crate::factored::{Factors, Side, padded};
 use crate::slice::{Encoding, SampleKind, Slice, SliceData};
 pub use color::ColorModel;
 use glam::Vec3;
-pub use reader::{Layout, MetaData};
+pub use reader::{Layout, MAX_BTF_FILE_BYTES, MetaData};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -227,7 +227,7 @@ fn sidecar_convention(path: &Path) -> Result<AzimuthConvention, BtfError> {
         if !c.is_file() {
             continue;
         }
-        let text = std::fs::read_to_string(&c).map_err(|e| BtfError::io(&c, &e))?;
+        let text = fileio::read_text_limited(&c, "sidecar", crate::manifest::MAX_MANIFEST_BYTES)?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| BtfError::Manifest {
             path: c.clone(),
             message: e.to_string(),

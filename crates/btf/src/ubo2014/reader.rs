@@ -559,9 +559,27 @@ fn sampling(c: &mut Cursor<'_>) -> Result<Sampling, BtfError> {
     Ok((views, lights))
 }
 
-/// Reads the file at `path`.
+/// The largest Bonn `.btf` file read (4 GiB; the UBO2014 DFMF files are a few hundred MB):
+/// every size in its header is checked against the file's bytes, and the file against this.
+pub const MAX_BTF_FILE_BYTES: u64 = 4 << 30;
+
+/// Reads the file at `path` (a regular file of at most [`MAX_BTF_FILE_BYTES`]).
 pub(crate) fn parse_file(path: &Path) -> Result<Parsed, BtfError> {
-    let f = std::fs::File::open(path).map_err(|e| BtfError::io(path, &e))?;
-    let len = f.metadata().map_err(|e| BtfError::io(path, &e))?.len();
-    parse(std::io::BufReader::with_capacity(1 << 20, f), len, path)
+    let (f, len) = fileio::open_regular(path, "Bonn .btf file")?;
+    if len > MAX_BTF_FILE_BYTES {
+        return Err(fileio::InputError::TooLarge {
+            path: path.to_path_buf(),
+            what: "Bonn .btf file".into(),
+            size: len,
+            limit: MAX_BTF_FILE_BYTES,
+        }
+        .into());
+    }
+    // `take`: the length is what the header's sizes were checked against; a file that grows
+    // while it is read cannot feed more than that.
+    parse(
+        std::io::BufReader::with_capacity(1 << 20, f.take(len)),
+        len,
+        path,
+    )
 }
