@@ -35,17 +35,43 @@ fn evicted_slices_are_freed_not_hoarded() {
             })
             .collect()
     });
-    // A few more pins and evictions let the last epochs pass.
-    for i in 0..64u32 {
-        c.get(i % nl, (i / nl) % nv).unwrap();
-    }
-    let live = alive.iter().filter(|w| w.strong_count() > 0).count();
+    // During the run a worker preempted while pinned holds every free back (the machine's load
+    // decides how many), so this bound is loose: a cache that hoarded would keep all of them.
+    let live_during = distinct_alive(&alive);
     let st = c.stats();
     assert!(st.evictions > 1000, "{st}");
     assert!(
-        live <= 9 + 4 * 9 * 64,
-        "{live} of {} looked-up slices are still alive after {} evictions",
+        live_during < alive.len() / 2,
+        "{live_during} of {} looked-up slices are still alive right after {} evictions",
         alive.len(),
         st.evictions
     );
+    // Nothing is pinned now, so every flush may advance the epoch. Each collection frees a bounded
+    // number of queued bags (crossbeam-epoch: eight), and evictions flush one bag each, so
+    // draining takes many rounds; flushing every worker first hands over their local bags. Then
+    // only the cache's own nine slices may stay, however the threads were scheduled.
+    pool.broadcast(|_| btf::pin().flush());
+    for _ in 0..50_000 {
+        btf::pin().flush();
+        if distinct_alive(&alive) <= 9 {
+            break;
+        }
+    }
+    let live = distinct_alive(&alive);
+    assert!(
+        live <= 9,
+        "{live} of {} looked-up slices are still alive after every thread flushed ({} evictions)",
+        alive.len(),
+        st.evictions
+    );
+}
+
+/// Slices still allocated, each counted once (a resident slice looked up twice has two entries).
+fn distinct_alive(alive: &[std::sync::Weak<Slice>]) -> usize {
+    alive
+        .iter()
+        .filter(|w| w.strong_count() > 0)
+        .map(|w| w.as_ptr() as usize)
+        .collect::<std::collections::HashSet<_>>()
+        .len()
 }

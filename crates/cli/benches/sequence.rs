@@ -4,7 +4,8 @@
 //!
 //! 1. `btf-trace --frames 1..24` (scene, BTF datasets, tile sets and caches loaded once) versus 24
 //!    separate `btf-trace --frame F` runs (each loads everything again, as a naive farm task does);
-//!    the 24 files of both must be byte-identical;
+//!    with `--bvh-update rebuild` the 24 files of both are byte-identical; a refitted BVH
+//!    traverses in another order, and hits that tie may pick the other triangle (count printed);
 //! 2. per frame, BVH rebuild versus refit of the first frame's tree (`tracer::refit`): update time,
 //!    and render time with each BVH (a refitted tree is looser, so rays cost more).
 //!
@@ -153,8 +154,22 @@ fn main() {
         &[
             "--frames",
             "1..24",
+            "--bvh-update",
+            "refit",
             "-o",
             dir.path().join("seq_####.exr").to_str().unwrap(),
+        ],
+    );
+    let rebuilt = run(
+        &scene,
+        &common,
+        &[
+            "--frames",
+            "1..24",
+            "--bvh-update",
+            "rebuild",
+            "-o",
+            dir.path().join("reb_####.exr").to_str().unwrap(),
         ],
     );
     let mut separate = Duration::ZERO;
@@ -166,17 +181,26 @@ fn main() {
             &["--frame", &f.to_string(), "-o", out.to_str().unwrap()],
         );
     }
-    let mut identical = 0;
-    for f in 1..=24 {
-        let a = std::fs::read(dir.path().join(format!("seq_{f:04}.exr"))).unwrap();
-        let b = std::fs::read(dir.path().join(format!("one_{f:04}.exr"))).unwrap();
-        identical += (a == b) as usize;
-    }
+    let identical = |prefix: &str| {
+        (1..=24)
+            .filter(|f| {
+                let a = std::fs::read(dir.path().join(format!("{prefix}_{f:04}.exr"))).unwrap();
+                let b = std::fs::read(dir.path().join(format!("one_{f:04}.exr"))).unwrap();
+                a == b
+            })
+            .count()
+    };
     println!(
-        "  loaded once: {:.2} s; 24 separate runs: {:.2} s; ratio {:.2}x; {identical}/24 frames byte-identical",
+        "  loaded once (--bvh-update refit): {:.2} s, {}/24 frames byte-identical to separate runs; \
+         loaded once (rebuild): {:.2} s, {}/24 identical; 24 separate runs: {:.2} s; \
+         ratio separate/once {:.2}x (refit), {:.2}x (rebuild)",
         once.as_secs_f64(),
+        identical("seq"),
+        rebuilt.as_secs_f64(),
+        identical("reb"),
         separate.as_secs_f64(),
-        separate.as_secs_f64() / once.as_secs_f64()
+        separate.as_secs_f64() / once.as_secs_f64(),
+        separate.as_secs_f64() / rebuilt.as_secs_f64()
     );
 
     // BVH per frame: rebuild versus refit, and what each costs the render.

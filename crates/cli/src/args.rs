@@ -148,10 +148,12 @@ pub enum ProgressArg {
 /// `--bvh-update`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BvhUpdateArg {
-    /// Refit the first frame's BVH to the moved triangles (fast; the tree keeps the first frame's
-    /// shape).
+    /// Refit the first frame's BVH to the moved triangles (faster; the tree keeps the first
+    /// frame's shape, and a ray through a shared edge may pick the other triangle than a
+    /// single-frame run picks).
     Refit,
-    /// Build the BVH anew for every frame in which geometry moved.
+    /// Build the BVH anew for every frame in which geometry moved, as a single-frame run does
+    /// (frames equal `--frame F` runs byte for byte).
     Rebuild,
 }
 
@@ -274,7 +276,7 @@ pub struct RenderArgs {
     pub animation: Option<String>,
     /// How a sequence updates the BVH in frames where geometry moved (frames where only cameras
     /// and lights move reuse it as it is).
-    #[arg(long = "bvh-update", value_enum, default_value = "refit")]
+    #[arg(long = "bvh-update", value_enum, default_value = "rebuild")]
     pub bvh_update: BvhUpdateArg,
 }
 

@@ -231,6 +231,14 @@ fn run_slurm(args: &SlurmArgs) -> Result<()> {
     // Load the scene now: errors show at submission, not on the cluster, and the height and
     // BTF hints decide the memory a task needs.
     let scene_data = tracer::loader::load_gltf(scene)?;
+    if let Some(a) = r.animation.as_deref() {
+        match &scene_data.rig {
+            Some(rig) => {
+                tracer::animation::AnimationSelect::parse(a).resolve(&rig.animations, scene)?;
+            }
+            None => bail!("--animation {a}: {} has no animations", scene.display()),
+        }
+    }
     let height = match r.height {
         Some(h) => h,
         None => {

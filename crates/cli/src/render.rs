@@ -500,7 +500,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
     // A sequence keeps its BVH between frames: reused while no triangle moves, else refitted or
     // rebuilt (--bvh-update).
     let keep_bvh = frames.len() > 1 && rig.is_some();
-    let mut bvh: Option<(RefitAccel, Accel)> = None;
+    // `rebuild` builds every tree as a single-frame run does, so its frames equal `--frame F`
+    // runs byte for byte; a refitted tree traverses in another order, and hits that tie (a ray
+    // through a shared edge) may then pick the other triangle.
+    let mut bvh: Option<(Option<RefitAccel>, Accel)> = None;
     for (k, &frame) in frames.iter().enumerate() {
         let change = if k > 0 {
             let t = Instant::now();
@@ -521,11 +524,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if keep_bvh {
             let t = Instant::now();
             match &mut bvh {
-                None => bvh = Some(RefitAccel::from_scene(&scene)),
+                None => {
+                    bvh = Some(match args.bvh_update {
+                        BvhUpdateArg::Refit => {
+                            let (refit, accel) = RefitAccel::from_scene(&scene);
+                            (Some(refit), accel)
+                        }
+                        BvhUpdateArg::Rebuild => (None, Accel::from_scene(&scene)),
+                    })
+                }
                 Some((refit, accel)) if change.triangles > 0 => {
-                    *accel = match args.bvh_update {
-                        BvhUpdateArg::Refit => refit.refit_scene(&scene),
-                        BvhUpdateArg::Rebuild => Accel::from_scene(&scene),
+                    *accel = match refit {
+                        Some(refit) => refit.refit_scene(&scene),
+                        None => Accel::from_scene(&scene),
                     }
                 }
                 Some(_) => {}

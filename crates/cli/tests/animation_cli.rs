@@ -15,10 +15,18 @@ fn cornell() -> PathBuf {
 /// The Cornell box with animation "dolly": the camera (node 1) moves LINEARly from (0, 0, 3.4) at
 /// 0 s to (0.5, 0, 3.0) at 1 s. Its keys live in a second, external buffer.
 fn animated_cornell(dir: &Path) -> PathBuf {
+    animated_cornell_with(dir, false)
+}
+
+/// [`animated_cornell`]; with `box_moves`, the box (node 0) also slides by (0.05, 0.02, 0) over
+/// the second, so its triangles move.
+fn animated_cornell_with(dir: &Path, box_moves: bool) -> PathBuf {
     let mut doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(cornell()).unwrap()).unwrap();
     let mut bin = Vec::new();
-    for v in [0.0f32, 1.0, 0.0, 0.0, 3.4, 0.5, 0.0, 3.0] {
+    for v in [
+        0.0f32, 1.0, 0.0, 0.0, 3.4, 0.5, 0.0, 3.0, 0.0, 0.0, 0.0, 0.05, 0.02, 0.0,
+    ] {
         bin.extend_from_slice(&v.to_le_bytes());
     }
     std::fs::write(dir.join("anim.bin"), &bin).unwrap();
@@ -26,11 +34,12 @@ fn animated_cornell(dir: &Path) -> PathBuf {
     doc["buffers"]
         .as_array_mut()
         .unwrap()
-        .push(serde_json::json!({"byteLength": 32, "uri": "anim.bin"}));
+        .push(serde_json::json!({"byteLength": 56, "uri": "anim.bin"}));
     let views = doc["bufferViews"].as_array_mut().unwrap();
     let v0 = views.len();
     views.push(serde_json::json!({"buffer": buffer, "byteOffset": 0, "byteLength": 8}));
     views.push(serde_json::json!({"buffer": buffer, "byteOffset": 8, "byteLength": 24}));
+    views.push(serde_json::json!({"buffer": buffer, "byteOffset": 32, "byteLength": 24}));
     let accs = doc["accessors"].as_array_mut().unwrap();
     let a0 = accs.len();
     accs.push(
@@ -41,9 +50,20 @@ fn animated_cornell(dir: &Path) -> PathBuf {
         serde_json::json!({"bufferView": v0 + 1, "componentType": 5126, "count": 2,
         "type": "VEC3"}),
     );
+    accs.push(
+        serde_json::json!({"bufferView": v0 + 2, "componentType": 5126, "count": 2,
+        "type": "VEC3"}),
+    );
     doc["animations"] = serde_json::json!([{"name": "dolly",
-        "samplers": [{"input": a0, "output": a0 + 1, "interpolation": "LINEAR"}],
+        "samplers": [{"input": a0, "output": a0 + 1, "interpolation": "LINEAR"},
+                     {"input": a0, "output": a0 + 2, "interpolation": "LINEAR"}],
         "channels": [{"sampler": 0, "target": {"node": 1, "path": "translation"}}]}]);
+    if box_moves {
+        doc["animations"][0]["channels"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"sampler": 1, "target": {"node": 0, "path": "translation"}}));
+    }
     let path = dir.join("dolly.gltf");
     std::fs::write(&path, serde_json::to_string(&doc).unwrap()).unwrap();
     path
@@ -156,6 +176,52 @@ fn a_sequence_writes_one_file_per_frame_and_a_frame_alone_matches_it() {
     ));
     assert!(d("plain_0003.png").is_file() && d("plain_0004.png").is_file());
     assert!(!plain.exists());
+}
+
+/// With `--bvh-update rebuild` every frame's BVH is built as a single-frame run builds it: a
+/// sequence in which triangles move writes the files `--frame F` runs write, byte for byte.
+#[test]
+fn a_rebuilt_sequence_equals_single_frame_runs_when_geometry_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = animated_cornell_with(dir.path(), true);
+    let d = |n: &str| dir.path().join(n);
+    let pattern = d("mv_#.exr");
+    let stdout = ok(&run(
+        &scene,
+        &[
+            "--frames",
+            "0..2",
+            "--fps",
+            "2",
+            "--bvh-update",
+            "rebuild",
+            "-o",
+            pattern.to_str().unwrap(),
+        ],
+    ));
+    assert!(stdout.contains("by Rebuild"), "{stdout}");
+    let seq: Vec<Vec<u8>> = (0..3)
+        .map(|f| std::fs::read(d(&format!("mv_{f}.exr"))).unwrap())
+        .collect();
+    assert_ne!(seq[0], seq[2], "the box moved");
+    for (f, want) in seq.iter().enumerate() {
+        let one = d(&format!("one_{f}.exr"));
+        ok(&run(
+            &scene,
+            &[
+                "--frame",
+                &f.to_string(),
+                "--fps",
+                "2",
+                "-o",
+                one.to_str().unwrap(),
+            ],
+        ));
+        assert!(
+            &std::fs::read(&one).unwrap() == want,
+            "frame {f} differs from its own run"
+        );
+    }
 }
 
 #[test]

@@ -112,6 +112,11 @@ fn farm_refuses_what_it_cannot_split() {
         (vec!["--frames", "1..3", "-o", "shot.exr"], "frame pattern"),
         (vec!["--skip-complete"], "always skip"),
         (vec!["--spp", "0"], "--spp"),
+        (
+            vec!["--frames", "1..2", "--animation", "walk"],
+            "has no animations",
+        ),
+        (vec!["--frames", "2..1"], "--frames 2..1"),
     ] {
         let o = bin()
             .args(["farm", "slurm"])

@@ -157,13 +157,6 @@ pub fn axis_statistics(f: &FeatureImage) -> (AxisStats, AxisStats) {
     (axis_stats(&ax), axis_stats(&ay))
 }
 
-/// Analyses the features and proposes the size step and the lower size bound. `toroidal`: the
-/// sample wraps seamlessly ([`crate::wrap::is_seamless`]), so its periods divide its size.
-pub fn analyse_sizes(f: &FeatureImage, toroidal: bool) -> SizeAnalysis {
-    let (x, y) = axis_statistics(f);
-    plan_sizes(x, y, f.width, f.height, toroidal)
-}
-
 /// The size step and lower bound from the axis statistics of a `width × height` sample.
 pub fn plan_sizes(
     x: AxisStats,

@@ -67,12 +67,41 @@ pub fn pick(h: u64, n: u32) -> u32 {
 /// FNV-1a, 64 bit: a stable (platform- and version-independent) checksum for fingerprints
 /// and file bodies. Not cryptographic; it guards against accidents, not attacks.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    let mut h = Fnv1a64::new();
+    h.write(bytes);
+    h.finish()
+}
+
+/// [`fnv1a64`] fed in pieces, for data that is not one contiguous slice (equal to
+/// [`fnv1a64`] of the concatenation).
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a64(u64);
+
+impl Fnv1a64 {
+    /// The empty hash (FNV offset basis).
+    pub fn new() -> Self {
+        Fnv1a64(0xcbf2_9ce4_8422_2325)
     }
-    h
+
+    /// Feeds `bytes`.
+    #[inline]
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    /// The hash of everything fed so far.
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl Default for Fnv1a64 {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 #[cfg(test)]
@@ -98,5 +127,27 @@ mod tests {
         assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn fnv_in_pieces_equals_fnv_of_the_whole() {
+        let seed = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(1, |d| d.as_nanos() as u64);
+        for round in 0..64u64 {
+            let key = mix64(seed ^ round);
+            let len = (key % 300) as usize;
+            let bytes: Vec<u8> = (0..len).map(|i| mix64(key ^ i as u64) as u8).collect();
+            let mut h = Fnv1a64::new();
+            let mut rest = &bytes[..];
+            let mut k = key;
+            while !rest.is_empty() {
+                k = mix64(k);
+                let (a, b) = rest.split_at((k % 17) as usize % (rest.len() + 1));
+                h.write(a);
+                rest = b;
+            }
+            assert_eq!(h.finish(), fnv1a64(&bytes), "seed {seed} round {round}");
+        }
     }
 }

@@ -47,29 +47,31 @@
 // Numeric kernels index several arrays by the same counter; iterator rewrites hide that.
 #![allow(clippy::needless_range_loop)]
 
-pub mod analysis;
-pub mod autocorr;
-pub mod corner;
-pub mod eigen;
+mod analysis;
+mod autocorr;
+mod corner;
+mod eigen;
 mod error;
-pub mod feature;
+mod feature;
 pub mod hash;
-pub mod lattice;
-pub mod motif;
-pub mod preview;
-pub mod repetition;
-pub mod seam;
-pub mod search;
-pub mod select;
-pub mod tileset;
-pub mod toroidal;
-pub mod wrap;
+mod lattice;
+mod motif;
+mod preview;
+mod repetition;
+mod seam;
+mod search;
+mod select;
+mod tileset;
+mod toroidal;
+mod wrap;
 
 pub use analysis::{AnalysisParams, AnalysisReport, AnalysisTiming, LatticeMode, analyze};
+pub use corner::{corners_of, id_of};
 pub use error::RollerError;
 pub use feature::FeatureImage;
-pub use lattice::{Lattice, LatticeReport, Regularity};
+pub use lattice::{LARGE_STRUCTURE_MIN, Lattice, LatticeReport, Regularity};
 pub use preview::{render_preview, render_repetition, side_by_side};
+pub use repetition::correlation_at;
 pub use tileset::{MAX_TILESET_BYTES, TileSet, fingerprint};
 
 /// Smallest tile side the analysis considers: smaller tiles leave no room for the cuts.

@@ -9,12 +9,10 @@
 //! fine stochastic detail (printed paper fibres, thread noise); identical copies make the
 //! result exactly the plain repetition of whole motifs.
 
-use rayon::prelude::*;
-
 use crate::FeatureImage;
 use crate::lattice::Lattice;
-use crate::search::{Placement, SizeResult, coarse_candidates_in};
-use crate::toroidal::{ToroidalTile, double_toroidal, overlap_for};
+use crate::search::{Placement, SizeResult, coarse_candidates_in, evaluate_origins, pick_apart};
+use crate::toroidal::overlap_for;
 
 /// At most this many aligned copies get the exact cuts.
 const MAX_ALIGNED: usize = 32;
@@ -123,28 +121,8 @@ pub fn aligned_search(
         });
         origins.truncate(MAX_ALIGNED);
     }
-    let mut pool: Vec<ToroidalTile> = origins
-        .par_iter()
-        .map(|&(s, r)| double_toroidal(f, s, r, t, o, gbar))
-        .collect();
-    pool.sort_by(|a, b| {
-        a.q.total_cmp(&b.q)
-            .then((a.origin_y, a.origin_x).cmp(&(b.origin_y, b.origin_x)))
-    });
-    let side = t + o;
-    let mut chosen: Vec<ToroidalTile> = Vec::new();
-    for tile in &pool {
-        if chosen.len() == count {
-            break;
-        }
-        let here = (tile.origin_x, tile.origin_y);
-        if chosen
-            .iter()
-            .all(|c| placement.apart((c.origin_x, c.origin_y), here, side))
-        {
-            chosen.push(tile.clone());
-        }
-    }
+    let pool = evaluate_origins(f, &origins, t, o, gbar);
+    let chosen = pick_apart(&pool, count, placement, t + o);
     if chosen.is_empty() {
         return None;
     }

@@ -31,20 +31,14 @@ pub fn cyclic_min_path(cost: &[f64], n: usize, m: usize) -> (Vec<usize>, f64) {
             let lo = start.saturating_sub(k);
             let hi = (start + k).min(m - 1);
             next.fill(f64::INFINITY);
-            for j in lo..=hi {
-                let mut bj = j;
-                let mut bv = acc[j];
-                if j > 0 && acc[j - 1] <= bv {
-                    bv = acc[j - 1];
-                    bj = j - 1;
-                }
-                if j + 1 < m && acc[j + 1] < bv {
-                    bv = acc[j + 1];
-                    bj = j + 1;
-                }
-                next[j] = bv + cost[k * m + j];
-                back[k * m + j] = bj as u16;
-            }
+            relax(
+                &acc,
+                &mut next,
+                &cost[k * m..(k + 1) * m],
+                &mut back[k * m..(k + 1) * m],
+                lo,
+                hi,
+            );
             std::mem::swap(&mut acc, &mut next);
         }
         let lo = start.saturating_sub(1);
@@ -94,20 +88,14 @@ pub fn pinned_min_path(
     for k in 1..n {
         next.fill(f64::INFINITY);
         let (lo, hi) = range(k);
-        for j in lo..=hi {
-            let mut bj = j;
-            let mut bv = acc[j];
-            if j > 0 && acc[j - 1] <= bv {
-                bv = acc[j - 1];
-                bj = j - 1;
-            }
-            if j + 1 < m && acc[j + 1] < bv {
-                bv = acc[j + 1];
-                bj = j + 1;
-            }
-            next[j] = bv + cost[k * m + j];
-            back[k * m + j] = bj as u16;
-        }
+        relax(
+            &acc,
+            &mut next,
+            &cost[k * m..(k + 1) * m],
+            &mut back[k * m..(k + 1) * m],
+            lo,
+            hi,
+        );
         std::mem::swap(&mut acc, &mut next);
     }
     let (lo, hi) = range(n - 1);
@@ -128,6 +116,28 @@ pub fn pinned_min_path(
         }
     }
     Some((path, total))
+}
+
+/// One dynamic-programming step of a seam that moves at most one position per step: position `j`
+/// of the new row continues the cheapest of `j − 1, j, j + 1` in the old row (ties go left, then
+/// straight, so equal-cost seams are chosen the same way everywhere).
+#[inline]
+fn relax(acc: &[f64], next: &mut [f64], cost: &[f64], back: &mut [u16], lo: usize, hi: usize) {
+    let m = acc.len();
+    for j in lo..=hi {
+        let mut bj = j;
+        let mut bv = acc[j];
+        if j > 0 && acc[j - 1] <= bv {
+            bv = acc[j - 1];
+            bj = j - 1;
+        }
+        if j + 1 < m && acc[j + 1] < bv {
+            bv = acc[j + 1];
+            bj = j + 1;
+        }
+        next[j] = bv + cost[j];
+        back[j] = bj as u16;
+    }
 }
 
 #[cfg(test)]

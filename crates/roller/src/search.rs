@@ -79,12 +79,8 @@ impl Placement {
 
 /// Coarse score of every admissible origin for tile side `t`, overlap `o`:
 /// mean continuation error over the left strip and over the top strip of the region.
-/// Returns `(score, x, y)` sorted best first (ties by position, so the order is deterministic).
-pub fn coarse_candidates(f: &FeatureImage, t: usize, o: usize) -> Vec<(f64, usize, usize)> {
-    coarse_candidates_in(f, t, o, &Placement::Disjoint)
-}
-
-/// [`coarse_candidates`] over the origins `placement` admits.
+/// Returns `(score, x, y)` over the origins `placement` admits, sorted best first (ties by position,
+/// so the order is deterministic).
 pub fn coarse_candidates_in(
     f: &FeatureImage,
     t: usize,
@@ -180,19 +176,9 @@ pub struct SizeResult {
     pub pool: Vec<ToroidalTile>,
 }
 
-/// Finds `count` double-toroidal tiles of side `t` from pairwise disjoint sample regions,
-/// minimising their cut cost. `None` when the sample cannot host `count` disjoint regions.
-pub fn search_size(
-    f: &FeatureImage,
-    t: usize,
-    count: usize,
-    candidates: usize,
-    gbar: f64,
-) -> Option<SizeResult> {
-    search_size_in(f, t, count, candidates, gbar, &Placement::Disjoint)
-}
-
-/// [`search_size`] with sources placed as `placement` admits.
+/// Finds `count` double-toroidal tiles of side `t` from sample regions placed as
+/// `placement` admits, minimising their cut cost. `None` when the sample cannot host `count`
+/// such regions.
 pub fn search_size_in(
     f: &FeatureImage,
     t: usize,
@@ -208,33 +194,8 @@ pub fn search_size_in(
     }
     let side = t + o;
     let mut origins = suppress(&sorted, candidates.max(count), (t / 4).max(1));
-    let evaluate = |origins: &[(usize, usize)]| -> Vec<ToroidalTile> {
-        let mut tiles: Vec<ToroidalTile> = origins
-            .par_iter()
-            .map(|&(s, r)| double_toroidal(f, s, r, t, o, gbar))
-            .collect();
-        tiles.sort_by(|a, b| {
-            a.q.total_cmp(&b.q)
-                .then((a.origin_y, a.origin_x).cmp(&(b.origin_y, b.origin_x)))
-        });
-        tiles
-    };
-    let pick_disjoint = |tiles: &[ToroidalTile]| -> Vec<ToroidalTile> {
-        let mut chosen: Vec<ToroidalTile> = Vec::new();
-        for tile in tiles {
-            if chosen.len() == count {
-                break;
-            }
-            let here = (tile.origin_x, tile.origin_y);
-            if chosen
-                .iter()
-                .all(|c| placement.apart((c.origin_x, c.origin_y), here, side))
-            {
-                chosen.push(tile.clone());
-            }
-        }
-        chosen
-    };
+    let evaluate = |origins: &[(usize, usize)]| evaluate_origins(f, origins, t, o, gbar);
+    let pick_disjoint = |tiles: &[ToroidalTile]| pick_apart(tiles, count, placement, side);
     let mut pool = evaluate(&origins);
     let mut chosen = pick_disjoint(&pool);
     if chosen.len() < count {
@@ -279,4 +240,53 @@ pub fn search_size_in(
         score,
         pool,
     })
+}
+
+/// Exact double-toroidal tiles at `origins`, best (lowest cut error) first; ties by origin so the
+/// order never depends on the thread pool.
+pub(crate) fn evaluate_origins(
+    f: &FeatureImage,
+    origins: &[(usize, usize)],
+    t: usize,
+    o: usize,
+    gbar: f64,
+) -> Vec<ToroidalTile> {
+    let mut tiles: Vec<ToroidalTile> = origins
+        .par_iter()
+        .map(|&(x, y)| double_toroidal(f, x, y, t, o, gbar))
+        .collect();
+    sort_by_quality(&mut tiles);
+    tiles
+}
+
+/// Best first, ties broken by origin (row-major) for a thread-independent order.
+pub(crate) fn sort_by_quality(tiles: &mut [ToroidalTile]) {
+    tiles.sort_by(|a, b| {
+        a.q.total_cmp(&b.q)
+            .then((a.origin_y, a.origin_x).cmp(&(b.origin_y, b.origin_x)))
+    });
+}
+
+/// Greedy pick of up to `count` tiles from a best-first list, each `placement`-apart from all
+/// picked before it (regions of `side` pixels).
+pub(crate) fn pick_apart(
+    tiles: &[ToroidalTile],
+    count: usize,
+    placement: &Placement,
+    side: usize,
+) -> Vec<ToroidalTile> {
+    let mut chosen: Vec<ToroidalTile> = Vec::new();
+    for tile in tiles {
+        if chosen.len() == count {
+            break;
+        }
+        let here = (tile.origin_x, tile.origin_y);
+        if chosen
+            .iter()
+            .all(|c| placement.apart((c.origin_x, c.origin_y), here, side))
+        {
+            chosen.push(tile.clone());
+        }
+    }
+    chosen
 }

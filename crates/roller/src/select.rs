@@ -15,8 +15,8 @@ use rayon::prelude::*;
 
 use crate::FeatureImage;
 use crate::corner::{cross_seam, seam_band};
-use crate::search::Placement;
-use crate::toroidal::{ToroidalTile, double_toroidal};
+use crate::search::{Placement, evaluate_origins};
+use crate::toroidal::ToroidalTile;
 
 /// Candidates kept from each source (best wrap cost and period shifts).
 const POOL_PER_KIND: usize = 16;
@@ -109,14 +109,7 @@ pub fn select_sources(
     let mut cands: Vec<ToroidalTile> = pool.iter().take(POOL_PER_KIND).cloned().collect();
     if step > 1 {
         let shifts = period_shifts(f, first, step, side, placement);
-        let mut shifted: Vec<ToroidalTile> = shifts
-            .par_iter()
-            .map(|&(x, y)| double_toroidal(f, x, y, t, overlap, gbar))
-            .collect();
-        shifted.sort_by(|a, b| {
-            a.q.total_cmp(&b.q)
-                .then((a.origin_y, a.origin_x).cmp(&(b.origin_y, b.origin_x)))
-        });
+        let shifted = evaluate_origins(f, &shifts, t, overlap, gbar);
         cands.extend(shifted.into_iter().take(POOL_PER_KIND));
     }
     let mut seen = std::collections::HashSet::new();

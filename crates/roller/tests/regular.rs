@@ -4,7 +4,7 @@
 mod common;
 
 use common::motifs::*;
-use roller::repetition::correlation_at;
+use roller::correlation_at;
 use roller::{AnalysisParams, FeatureImage, LatticeMode, Regularity, TileSet, analyze};
 
 /// Texel (x, y) of the enlargement shows the sample texel the periodic pattern has there: the
@@ -59,7 +59,7 @@ fn one_motif_per_sample_repeats_exactly() {
         assert_eq!(r.lattices.class, Regularity::Regular, "{r:?}");
         let motif = r.lattices.motif.as_ref().expect("motif lattice");
         assert!(motif.whole_sample, "{motif:?}");
-        assert!(r.lattices.large_structure >= roller::lattice::LARGE_STRUCTURE_MIN);
+        assert!(r.lattices.large_structure >= roller::LARGE_STRUCTURE_MIN);
         // One motif-aligned source whatever was asked: the sample repeats.
         assert_eq!((set.tile_width(), set.colours()), (96, 1));
         is_the_pattern(&set, &f, 300).unwrap();

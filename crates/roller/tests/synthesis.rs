@@ -7,8 +7,8 @@ mod common;
 use std::sync::OnceLock;
 
 use proptest::prelude::*;
-use roller::corner::{corners_of, id_of};
 use roller::{AnalysisParams, FeatureImage, TileSet, analyze, render_preview};
+use roller::{corners_of, id_of};
 
 /// One analysed smooth sample per colour count, shared by the tests (analysis is the slow part).
 fn analysed(colours: u32) -> &'static (FeatureImage, TileSet) {

@@ -242,7 +242,7 @@ impl Bxdf for Lambert {
         })
     }
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
             0.0
         } else {
             cosine_hemisphere_pdf(wi.z)
@@ -473,22 +473,34 @@ mod tests {
         }
     }
 
-    #[test]
-    fn zero_specular_is_exactly_lambertian() {
-        let b = GltfBrdf::new(Vec3::new(0.7, 0.2, 0.1), 0.0, 0.3).with_specular(0.0, Vec3::ONE);
-        let l = Lambert {
-            albedo: Vec3::new(0.7, 0.2, 0.1),
-        };
-        let mut s = Sampler::new(5, 0, 0);
-        for _ in 0..100 {
-            let wo = crate::sampling::cosine_hemisphere(s.next_2d());
-            let wi = crate::sampling::cosine_hemisphere(s.next_2d());
-            let (fb, fl) = (b.eval(wo, wi), l.eval(wo, wi));
-            assert!(
-                (fb - fl).abs().max_element() < 1e-6,
-                "{fb} vs {fl} for {wo} {wi}"
-            );
-            assert!((b.pdf(wo, wi) - l.pdf(wo, wi)).abs() < 1e-5);
+    proptest! {
+        /// A dielectric with KHR_materials_specular 0 is Lambertian bit for bit (values, pdfs and
+        /// samples), so the material may hand it to the cheaper [`Lambert`] without changing an image.
+        #[test]
+        fn zero_specular_is_exactly_lambertian(
+            r in 0.0f32..1.0, c in prop::array::uniform3(0.0f32..1.0),
+            sc in prop::array::uniform3(0.0f32..2.0), seed in any::<u64>()
+        ) {
+            let albedo = Vec3::from(c);
+            let b = GltfBrdf::new(albedo, 0.0, r).with_specular(0.0, Vec3::from(sc));
+            let l = Lambert { albedo };
+            let mut s = Sampler::new(seed, 0, 0);
+            for _ in 0..64 {
+                let wo = crate::sampling::cosine_hemisphere(s.next_2d());
+                let wi = crate::sampling::cosine_hemisphere(s.next_2d());
+                let (fb, fl) = (b.eval(wo, wi), l.eval(wo, wi));
+                prop_assert_eq!(fb.to_array().map(f32::to_bits), fl.to_array().map(f32::to_bits));
+                prop_assert_eq!(b.pdf(wo, wi).to_bits(), l.pdf(wo, wi).to_bits());
+                prop_assert_eq!(b.pdf(wo, -wi).to_bits(), l.pdf(wo, -wi).to_bits());
+                let (u, uc) = (s.next_2d(), s.next_f32());
+                let (sb, sl) = (b.sample(wo, u, uc), l.sample(wo, u, uc));
+                prop_assert_eq!(sb.is_some(), sl.is_some());
+                if let (Some(sb), Some(sl)) = (sb, sl) {
+                    prop_assert_eq!(sb.wi.to_array().map(f32::to_bits), sl.wi.to_array().map(f32::to_bits));
+                    prop_assert_eq!(sb.f.to_array().map(f32::to_bits), sl.f.to_array().map(f32::to_bits));
+                    prop_assert_eq!(sb.pdf.to_bits(), sl.pdf.to_bits());
+                }
+            }
         }
     }
 

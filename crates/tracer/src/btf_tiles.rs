@@ -144,16 +144,15 @@ fn dataset_id(btf: &Btf) -> Result<String, crate::TracerError> {
     let (l, v) = btf.frontal();
     let frontal = src.decode(l, v)?;
     // FNV-1a over the frontal slice's texels: cheap, and different data almost surely differ.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut fnv = roller::hash::Fnv1a64::new();
     for y in 0..src.height() {
         for x in 0..src.width() {
             for c in frontal.texel(x, y) {
-                for b in c.to_bits().to_le_bytes() {
-                    h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-                }
+                fnv.write(&c.to_bits().to_le_bytes());
             }
         }
     }
+    let h = fnv.finish();
     Ok(format!(
         "frontal {h:016x} | {} | {} bytes | {}x{} | {}x{} slices | pairs {:?} | components {COMPONENTS}",
         src.format_name(),

@@ -7,6 +7,42 @@
 //! drives it over image tiles with rayon into a box-filtered [`film::Film`] that
 //! [`image_io`] writes as EXR or PNG.
 //!
+//! # One camera ray, file by file
+//!
+//! 1. `render.rs` splits the image into tiles and, per pixel sample, makes the sample's random
+//!    stream (`sampler.rs`: [`sampler::PixelSampler`], Owen-scrambled Sobol from `sobol.rs` by
+//!    default) and asks `camera.rs` for a ray.
+//! 2. `integrator.rs` ([`integrator::Integrator::li`]) traces it: `accel.rs` finds the closest
+//!    triangle, and [`scene::Scene::interaction`] (`scene.rs`) turns the hit into a
+//!    [`interaction::SurfaceInteraction`] (`interaction.rs`): position, normals, UV, and the
+//!    **texture frame** (`frame.rs`: tangent along +u, bitangent along +v, shading normal;
+//!    DESIGN.md §2) in which BTF angles are measured.
+//! 3. The hit's material (`material.rs`, [`material::Material::bsdf`]) becomes a
+//!    [`bsdf::Bsdf`] (`bsdf.rs`): the glTF metallic-roughness BRDF (GGX from `microfacet.rs`),
+//!    a Lambertian, or a BTF. A BTF material is `btf_material/` — `material.rs` maps the UV
+//!    through the roller tile set (`btf_tiles.rs` builds or loads it, `btf_assign.rs` decides
+//!    which glTF material gets which dataset, `btf_params.rs` reads per-material settings from
+//!    glTF extras) to four source texels, `bsdf.rs` is the per-hit BSDF with the view weights
+//!    worked out once, `sampler.rs` the tabulated importance sampler of incident directions.
+//! 4. Evaluating the BTF leaves the tracer: the `btf` crate's [`btf::Btf::eval_taps`]
+//!    (`crates/btf/src/material.rs`) takes the (light, view, weight) triples that
+//!    `crates/btf/src/directions.rs` interpolates between measured directions (Delaunay
+//!    triangles from `delaunay.rs`) and reads the four texels from each slice — decoded slices
+//!    through the bounded `cache.rs` (`slice.rs` holds one), or resident factors (`factored.rs`,
+//!    Bonn `.btf` files read by `ubo2014/`).
+//! 5. Back in `integrator.rs`: one light is drawn by power (`light_sampler.rs`, `light.rs`;
+//!    the environment in `env.rs`), a shadow ray is traced, and the BSDF (or, for a BTF, its
+//!    tabulated sampler) draws the next direction; MIS weights combine both strategies.
+//! 6. `render.rs` sums each pixel's samples and stores their mean in the [`film::Film`]
+//!    (`film.rs`); `image_io.rs` (or `part.rs` for crop/tile parts with their header record)
+//!    writes the file. `aov.rs` renders the first-hit outputs (texture-space angles, UV, normals,
+//!    albedo) that stop after step 3.
+//!
+//! Before step 1, `loader.rs` has read the glTF file into the scene (`texture.rs` holds its
+//! images). For an animation, `animation.rs` samples the file's channels at a frame's time,
+//! `pose.rs` re-places meshes, cameras and lights from the node hierarchy, and `refit.rs` updates
+//! the BVH's boxes instead of rebuilding it.
+//!
 //! Conventions (directions, frames, units) are those of `docs/DESIGN.md`.
 #![warn(missing_docs)]
 

@@ -188,6 +188,17 @@ fn load_document(bytes: &[u8], path: &Path, base: Option<&Path>) -> Result<Scene
             .warnings
             .push("skins are ignored (meshes are rendered unskinned)".into());
     }
+    // Default weights (`mesh.weights`) would deform a mesh even without an animation: say so.
+    let morphed = doc
+        .meshes()
+        .filter(|m| m.primitives().any(|p| p.morph_targets().next().is_some()))
+        .count();
+    if morphed > 0 {
+        scene.warnings.push(format!(
+            "morph targets of {morphed} mesh(es) are ignored (rendered in their base shape, whatever \
+             the weights)"
+        ));
+    }
     for m in doc.materials() {
         if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
             scene.warnings.push(format!(

@@ -169,13 +169,22 @@ impl Material {
                     }
                     None => si.frame,
                 };
+                let brdf = GltfBrdf::new(base.truncate(), metallic, roughness)
+                    .with_specular(m.specular, m.specular_color);
+                // A dielectric without a specular lobe (KHR_materials_specular 0) is exactly
+                // Lambertian: the same values and samples for a fraction of the work (no GGX
+                // terms, half vector or Fresnel per evaluation).
+                let model = if brdf.metallic == 0.0 && brdf.specular == 0.0 {
+                    BsdfModel::Lambert(Lambert {
+                        albedo: brdf.base_color,
+                    })
+                } else {
+                    BsdfModel::Gltf(brdf)
+                };
                 Bsdf {
                     frame,
                     ng: si.ng,
-                    model: BsdfModel::Gltf(
-                        GltfBrdf::new(base.truncate(), metallic, roughness)
-                            .with_specular(m.specular, m.specular_color),
-                    ),
+                    model,
                 }
             }
             Material::Lambert { albedo, .. } => Bsdf {

@@ -334,8 +334,9 @@ fn render_in(
                                 continue;
                             }
                             let mut sum = Vec3::ZERO;
+                            let pixel = samplers.pixel(x, y, w);
                             for s in s0..s1 {
-                                let mut sampler = samplers.sampler(x, y, w, s);
+                                let mut sampler = pixel.sampler(s);
                                 let j = sampler.next_2d();
                                 let j = if settings.pixel_jitter {
                                     j

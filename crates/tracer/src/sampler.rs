@@ -7,7 +7,7 @@
 //! Morton order ([`crate::sobol::ZSobolSampler`], the default), which stratify each pixel's samples
 //! in every dimension and lower the error at equal samples.
 
-use crate::sobol::{ZSobolLayout, ZSobolSampler};
+use crate::sobol::{ZSobolLayout, ZSobolPixel, ZSobolSampler};
 use glam::Vec2;
 
 /// Which sampler a render uses (`--sampler`).
@@ -42,13 +42,45 @@ impl SamplerSetup {
 
     /// The sampler of sample `sample` of full-image pixel (`x`, `y`) of an image `width` wide.
     pub fn sampler(&self, x: u32, y: u32, width: u32, sample: u32) -> PixelSampler {
+        self.pixel(x, y, width).sampler(sample)
+    }
+
+    /// The samplers of full-image pixel (`x`, `y`) of an image `width` wide: what they share is
+    /// worked out once, so a renderer asks for this per pixel and then per sample.
+    pub fn pixel(&self, x: u32, y: u32, width: u32) -> PixelSetup {
         match self {
-            SamplerSetup::Independent(seed) => PixelSampler::Independent(Sampler::new(
-                *seed,
-                y as u64 * width as u64 + x as u64,
-                sample as u64,
-            )),
-            SamplerSetup::ZSobol(l) => PixelSampler::ZSobol(l.sampler(x, y, sample)),
+            SamplerSetup::Independent(seed) => PixelSetup::Independent {
+                seed: *seed,
+                pixel: y as u64 * width as u64 + x as u64,
+            },
+            SamplerSetup::ZSobol(l) => PixelSetup::ZSobol(l.pixel(x, y)),
+        }
+    }
+}
+
+/// The samplers of one pixel ([`SamplerSetup::pixel`]).
+#[derive(Clone, Copy, Debug)]
+pub enum PixelSetup {
+    /// Independent streams of one pixel (row-major index in the full image).
+    Independent {
+        /// The render seed.
+        seed: u64,
+        /// Row-major pixel index in the full image.
+        pixel: u64,
+    },
+    /// The pixel's part of the Sobol index.
+    ZSobol(ZSobolPixel),
+}
+
+impl PixelSetup {
+    /// The sampler of sample `sample` of this pixel.
+    #[inline]
+    pub fn sampler(&self, sample: u32) -> PixelSampler {
+        match self {
+            PixelSetup::Independent { seed, pixel } => {
+                PixelSampler::Independent(Sampler::new(*seed, *pixel, sample as u64))
+            }
+            PixelSetup::ZSobol(p) => PixelSampler::ZSobol(p.sampler(sample)),
         }
     }
 }
@@ -100,13 +132,7 @@ impl PixelSampler {
     }
 }
 
-/// SplitMix64 finaliser: a strong 64-bit mixing function.
-#[inline]
-pub(crate) fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub(crate) use roller::hash::mix64;
 
 /// A PCG32 (XSH-RR) generator seeded from (seed, pixel, sample).
 #[derive(Clone, Debug)]

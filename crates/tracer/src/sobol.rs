@@ -160,6 +160,11 @@ impl ZSobolLayout {
 
     /// The sampler of sample `sample` of full-image pixel (`x`, `y`).
     pub fn sampler(&self, x: u32, y: u32, sample: u32) -> ZSobolSampler {
+        self.pixel(x, y).sampler(sample)
+    }
+
+    /// What the samplers of full-image pixel (`x`, `y`) share, worked out once for all its samples.
+    pub fn pixel(&self, x: u32, y: u32) -> ZSobolPixel {
         let morton = morton2(x, y);
         let key = mix64(self.seed ^ 0x243f_6a88_85a3_08d3);
         // The pixel's digits, each permuted by a hash of the digits above it (and the seed).
@@ -173,12 +178,35 @@ impl ZSobolLayout {
             let p = ((mix64(higher ^ key) >> 24) % 24) as usize;
             pixel |= (((PERMUTATIONS[p] >> (2 * digit)) & 3) as u64) << shift;
         }
-        let mask = (1u64 << self.log2_spp) - 1;
-        ZSobolSampler {
+        ZSobolPixel {
             seed: self.seed,
             log2_spp: self.log2_spp,
             pixel: pixel << self.log2_spp,
             pixel_key: mix64(pixel ^ key) as u32,
+        }
+    }
+}
+
+/// The part of a pixel's samplers that does not depend on the sample number (the permuted Morton
+/// index costs one hash per base-4 digit: paid once per pixel, not per sample).
+#[derive(Clone, Copy, Debug)]
+pub struct ZSobolPixel {
+    seed: u64,
+    log2_spp: u32,
+    pixel: u64,
+    pixel_key: u32,
+}
+
+impl ZSobolPixel {
+    /// The sampler of sample `sample` of this pixel.
+    #[inline]
+    pub fn sampler(&self, sample: u32) -> ZSobolSampler {
+        let mask = (1u64 << self.log2_spp) - 1;
+        ZSobolSampler {
+            seed: self.seed,
+            log2_spp: self.log2_spp,
+            pixel: self.pixel,
+            pixel_key: self.pixel_key,
             sample: sample as u64 & mask,
             dimension: 0,
         }

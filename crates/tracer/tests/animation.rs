@@ -498,7 +498,7 @@ fn malformed_channels_are_errors_naming_animation_channel_and_accessor() {
 }
 
 #[test]
-fn morph_weight_channels_and_skins_are_reported_as_ignored() {
+fn morph_weight_channels_are_reported_as_ignored() {
     let dir = tempfile::tempdir().unwrap();
     let mut d = Doc::default();
     let mesh = d.quad(false);
@@ -519,6 +519,48 @@ fn morph_weight_channels_and_skins_are_reported_as_ignored() {
             .any(|w| w.contains("morph target") && w.contains("ignored")),
         "{:?}",
         scene.warnings
+    );
+}
+
+/// A mesh with a morph target and default weights, and a skin: both are named as ignored, and the
+/// mesh keeps its base shape.
+#[test]
+fn morph_targets_and_skins_are_reported_as_ignored_and_the_base_shape_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut d = Doc::default();
+    let mesh = d.quad(false);
+    let shift: Vec<f32> = (0..6).flat_map(|_| [0.0, 0.0, 0.5]).collect();
+    let target = d.acc(&shift, "VEC3");
+    // The quad's primitive with a POSITION target, and weight 1 by default.
+    let mesh = mesh.replacen(
+        "}}]}",
+        &format!(r#"}},"targets":[{{"POSITION":{target}}}]}}],"weights":[1.0]}}"#),
+        1,
+    );
+    let path = d.write(
+        dir.path(),
+        "skinned",
+        &format!(
+            r#""meshes":[{mesh}],"nodes":[{{"mesh":0,"skin":0}},{{"name":"joint"}}],
+            "skins":[{{"joints":[1]}}],"scenes":[{{"nodes":[0,1]}}],"scene":0"#
+        ),
+    );
+    let scene = load(&path);
+    let has = |a: &str, b: &str| {
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains(a) && w.contains(b))
+    };
+    assert!(
+        has("morph targets of 1 mesh", "ignored"),
+        "{:?}",
+        scene.warnings
+    );
+    assert!(has("skins", "ignored"), "{:?}", scene.warnings);
+    assert!(
+        scene.vertices.iter().all(|v| v.p.z == 0.0),
+        "the base shape, not the morphed one"
     );
 }
 
