@@ -39,7 +39,9 @@
 //!    albedo) that stop after step 3.
 //!
 //! Before step 1, `loader.rs` has read the glTF file into the scene (`texture.rs` holds its
-//! images). For an animation, `animation.rs` samples the file's channels at a frame's time,
+//! images), after `node_graph.rs` checked that the nodes form trees, `gltf_import.rs` read the
+//! buffers and images within the sizes the file states, and `gltf_checks.rs` checked physical
+//! parameters against the ranges of the specification. For an animation, `animation.rs` samples the file's channels at a frame's time,
 //! `pose.rs` re-places meshes, cameras and lights from the node hierarchy, and `refit.rs` updates
 //! the BVH's boxes instead of rebuilding it.
 //!
