@@ -4,7 +4,7 @@
 //! (zero-area or zero-UV-area triangles) warn and render.
 
 use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
-use btf_trace_tests::{Plane, Scratch, btf_trace_bin};
+use btf_trace_tests::{Plane, Scratch, btf_trace_bin, dataset_slices as slices};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -47,24 +47,6 @@ fn dataset(dir: &Path, format: FileKind) {
         write_manifest: true,
     };
     btf::synthesize(dir, &opts).expect("synthesize");
-}
-
-/// The slice files of a dataset, sorted.
-fn slices(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let path = e.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if FileKind::from_path(&path).is_some() {
-                out.push(path);
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 /// A copy of `src` without its manifest (so the slice files themselves are read and checked).

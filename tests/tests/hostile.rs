@@ -9,7 +9,9 @@
 //! that existed before the case is byte-identical afterwards.
 
 use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
-use btf_trace_tests::{Plane, PlaneCamera, Scratch, btf_trace_bin};
+use btf_trace_tests::{
+    Plane, PlaneCamera, Scratch, base64, btf_trace_bin, dataset_slices as slices,
+};
 use serde_json::{Value, json};
 use std::ffi::OsString;
 use std::io::Read;
@@ -176,23 +178,6 @@ fn crc32(bytes: &[u8]) -> u32 {
     !c
 }
 
-fn base64(data: &[u8]) -> String {
-    const T: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for c in data.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 fn mkfifo(p: &Path) {
     let c = std::ffi::CString::new(p.as_os_str().as_encoded_bytes()).unwrap();
     // SAFETY: a valid NUL-terminated path.
@@ -303,24 +288,6 @@ fn dataset(dir: &Path) {
         write_manifest: true,
     };
     btf::synthesize(dir, &opts).expect("synthesize");
-}
-
-/// The slice files of a dataset, sorted.
-fn slices(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let path = e.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if FileKind::from_path(&path).is_some() {
-                out.push(path);
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 /// A copy of dataset `src` (slices only, no manifest) whose `k`-th slice is replaced by `file`
