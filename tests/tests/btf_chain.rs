@@ -1,7 +1,7 @@
 //! The whole BTF chain, end to end through the `btf-trace` binary: glTF plane → texture frame →
 //! angles → direction interpolation → slice cache → texel → film → EXR.
 
-use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
+use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial};
 use btf_trace_tests::{Plane, Scratch, btf_trace_bin};
 use glam::Vec3;
 use std::path::Path;
@@ -11,8 +11,8 @@ const N: u32 = 16;
 
 /// A 16×16 synthetic fabric measured on rings θ = 0, 30, 60° (60° in 30° azimuth steps), PNG.
 fn dataset(dir: &Path) {
-    let opts = SynthOptions {
-        material: SynthMaterial::Fabric,
+    let opts = GonioOptions {
+        material: ProceduralMaterial::Fabric,
         size: N,
         lights: DirectionSpec::coarse(),
         views: DirectionSpec::coarse(),
@@ -21,7 +21,7 @@ fn dataset(dir: &Path) {
         exposure: 2.0,
         write_manifest: true,
     };
-    btf::synthesize(dir, &opts).expect("synthesize dataset");
+    btf::measure(dir, &opts).expect("measure dataset");
 }
 
 /// World direction of the light for Bonn angles (θ, φ_d) on the fixture plane with unrotated

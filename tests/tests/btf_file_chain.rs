@@ -143,10 +143,10 @@ fn measured_pair_reproduces_the_files_decode() {
 fn compressed_synth_dataset_renders_its_own_decode() {
     let tmp = Scratch::new("btf-file-compressed");
     let data = tmp.join("fabric");
-    btf::synthesize(
+    btf::measure(
         &data,
-        &btf::SynthOptions {
-            material: btf::SynthMaterial::Fabric,
+        &btf::GonioOptions {
+            material: btf::ProceduralMaterial::Fabric,
             size: N,
             lights: btf::DirectionSpec::coarse(),
             views: btf::DirectionSpec::coarse(),
@@ -156,7 +156,7 @@ fn compressed_synth_dataset_renders_its_own_decode() {
             write_manifest: true,
         },
     )
-    .expect("synthesize dataset");
+    .expect("measure dataset");
     let scene = Plane {
         light_dir: bonn_to_world(THETA, PHI),
         irradiance: IRRADIANCE,

@@ -3,7 +3,7 @@
 //! earlier good image at the output path stays byte for byte. Inputs that are odd but renderable
 //! (zero-area or zero-UV-area triangles) warn and render.
 
-use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
+use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial};
 use btf_trace_tests::{Plane, Scratch, btf_trace_bin, dataset_slices as slices};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -36,8 +36,8 @@ fn p(path: &Path) -> OsString {
 
 /// A small PNG dataset (16², rings 0/30/60°).
 fn dataset(dir: &Path, format: FileKind) {
-    let opts = SynthOptions {
-        material: SynthMaterial::Corduroy,
+    let opts = GonioOptions {
+        material: ProceduralMaterial::Corduroy,
         size: 16,
         lights: DirectionSpec::coarse(),
         views: DirectionSpec::coarse(),
@@ -46,7 +46,7 @@ fn dataset(dir: &Path, format: FileKind) {
         exposure: 1.0,
         write_manifest: true,
     };
-    btf::synthesize(dir, &opts).expect("synthesize");
+    btf::measure(dir, &opts).expect("measure");
 }
 
 /// A copy of `src` without its manifest (so the slice files themselves are read and checked).

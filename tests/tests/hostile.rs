@@ -8,7 +8,7 @@
 //! [`MAX_RSS_KB`] (from `wait4`'s rusage, per child), a bounded wall time, and that every file
 //! that existed before the case is byte-identical afterwards.
 
-use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
+use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial};
 use btf_trace_tests::{
     Plane, PlaneCamera, Scratch, base64, btf_trace_bin, dataset_slices as slices,
 };
@@ -277,8 +277,8 @@ fn exr_bomb(p: &Path, w: i32, h: i32) {
 }
 
 fn dataset(dir: &Path) {
-    let opts = SynthOptions {
-        material: SynthMaterial::Corduroy,
+    let opts = GonioOptions {
+        material: ProceduralMaterial::Corduroy,
         size: 16,
         lights: DirectionSpec::coarse(),
         views: DirectionSpec::coarse(),
@@ -287,7 +287,7 @@ fn dataset(dir: &Path) {
         exposure: 1.0,
         write_manifest: true,
     };
-    btf::synthesize(dir, &opts).expect("synthesize");
+    btf::measure(dir, &opts).expect("measure");
 }
 
 /// A copy of dataset `src` (slices only, no manifest) whose `k`-th slice is replaced by `file`

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong while opening, decoding, caching or synthesising a BTF dataset.
+/// Everything that can go wrong while opening, decoding, caching or measuring (virtual gonioreflectometer) a BTF dataset.
 ///
 /// The type is `Clone` so that one failed decode can be reported to every thread that waited for it
 /// (single-flight decoding in [`crate::cache`]); underlying I/O and codec errors are kept as text.
@@ -142,7 +142,7 @@ pub enum BtfError {
     /// A file that cannot be an input: not a regular file, beyond its size limit, or truncated.
     #[error(transparent)]
     Input(#[from] fileio::InputError),
-    /// Invalid synthesis or evaluation options.
+    /// Invalid gonioreflectometer or evaluation options.
     #[error("invalid option: {0}")]
     Options(String),
 }

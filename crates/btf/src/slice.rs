@@ -35,7 +35,7 @@ impl Encoding {
         }
     }
 
-    /// Encodes a linear value in [0, 1] (the inverse of [`Self::to_linear`]); used by the synthesiser.
+    /// Encodes a linear value in [0, 1] (the inverse of [`Self::to_linear`]); used by the virtual gonioreflectometer.
     pub fn from_linear(self, v: f32) -> f32 {
         let v = v.clamp(0.0, 1.0);
         match self {

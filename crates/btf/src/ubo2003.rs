@@ -5,7 +5,7 @@ use crate::BtfError;
 use crate::convention::AzimuthConvention;
 use crate::dataset::SliceSource;
 use crate::directions::DirectionSet;
-use crate::imageio::{self, FileKind};
+use crate::image_io::{self, FileKind};
 use crate::manifest::{MANIFEST_NAME, Manifest};
 use crate::slice::{Encoding, SampleKind, Slice};
 use glam::Vec3;
@@ -249,7 +249,7 @@ impl Ubo2003Folder {
             .map(|&ei| {
                 let p = &entries[ei].path;
                 let len = fileio::regular_len(p, "slice image")?;
-                let (w, h, k) = imageio::probe(p)?;
+                let (w, h, k) = image_io::probe(p)?;
                 Ok((w, h, k, len))
             })
             .collect();
@@ -352,7 +352,7 @@ impl SliceSource for Ubo2003Folder {
             });
         }
         let p = &self.files[(light * nv + view) as usize];
-        let s = imageio::decode(p, self.kind, self.encoding)?;
+        let s = image_io::decode(p, self.kind, self.encoding)?;
         if (s.width(), s.height()) != (self.width, self.height) {
             return Err(BtfError::SliceMismatch {
                 path: p.clone(),

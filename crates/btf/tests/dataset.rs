@@ -1,7 +1,7 @@
-//! Dataset reading and validation on small synthesised datasets.
+//! Dataset reading and validation on small datasets from the virtual gonioreflectometer.
 
 mod common;
-use btf::{BtfError, DirectionSpec, Encoding, FileKind, SampleKind, SynthMaterial, open};
+use btf::{BtfError, DirectionSpec, Encoding, FileKind, ProceduralMaterial, SampleKind, open};
 use common::*;
 
 fn files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
@@ -150,10 +150,10 @@ fn sixteen_bit_png_and_exr_decode() {
 #[test]
 fn encodings_and_single_view_dataset() {
     let d = Scratch::new("single");
-    let mut o = small_opts(SynthMaterial::Corduroy, 8, FileKind::Png);
+    let mut o = small_opts(ProceduralMaterial::Corduroy, 8, FileKind::Png);
     o.views = DirectionSpec::Frontal;
     o.write_manifest = false;
-    btf::synthesize(&d.0, &o).unwrap();
+    btf::measure(&d.0, &o).unwrap();
     let lin = open(&d.0).unwrap();
     assert_eq!((lin.lights().len(), lin.views().len()), (19, 1));
     let srgb = btf::dataset::open_with(&d.0, Some(Encoding::Srgb)).unwrap();
@@ -196,9 +196,9 @@ fn bad_inputs_give_errors_naming_the_folder() {
 #[test]
 fn info_describes_directions_sizes_and_encoding() {
     let d = Scratch::new("info");
-    let mut o = small_opts(SynthMaterial::Corduroy, 8, FileKind::Png);
+    let mut o = small_opts(ProceduralMaterial::Corduroy, 8, FileKind::Png);
     o.views = DirectionSpec::Frontal;
-    btf::synthesize(&d.0, &o).unwrap();
+    btf::measure(&d.0, &o).unwrap();
     let i = btf::describe(&d.0).unwrap();
     assert_eq!(
         (i.slices, i.width, i.slice_bytes, i.decoded_bytes),

@@ -1,9 +1,9 @@
-//! Evaluation through the whole pipeline on small synthesised datasets.
+//! Evaluation through the whole pipeline on small datasets from the virtual gonioreflectometer.
 
 mod common;
 use btf::{
-    AzimuthConvention, Btf, BtfOptions, FileKind, Interpolation, Spherical, SynthMaterial,
-    synthesize,
+    AzimuthConvention, Btf, BtfOptions, FileKind, Interpolation, ProceduralMaterial, Spherical,
+    measure,
 };
 use common::*;
 use glam::Vec3;
@@ -174,9 +174,9 @@ fn means_smooth_slice_and_table() {
 fn slices_include_cos_theta_i() {
     // Nearly flat varnished wood seen from above, lights away from the highlight: the mean falls like cos θ_i.
     let d = Scratch::new("cos");
-    let mut o = small_opts(SynthMaterial::Wood, 16, FileKind::Exr);
+    let mut o = small_opts(ProceduralMaterial::Wood, 16, FileKind::Exr);
     o.views = btf::DirectionSpec::Frontal;
-    synthesize(&d.0, &o).unwrap();
+    measure(&d.0, &o).unwrap();
     let b = Btf::open(&d.0, opts()).unwrap();
     let t = b.mean_reflectance_table().unwrap();
     let l30 = b.source().lights().index_of(30.0, 180.0).unwrap();

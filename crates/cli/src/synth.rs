@@ -3,7 +3,7 @@
 //! whole pipeline can be tried (and tested) without a real measurement.
 
 use anyhow::{Result, bail};
-use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions};
+use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -15,7 +15,7 @@ pub struct SynthArgs {
     pub out_dir: PathBuf,
     /// The material: fabric, corduroy or wood.
     #[arg(long, default_value = "fabric")]
-    pub material: SynthMaterial,
+    pub material: ProceduralMaterial,
     /// Slice width and height in texels.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(4..=4096))]
     pub size: u32,
@@ -91,7 +91,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         Some(v) => parse_directions(v)?,
         None => lights.clone(),
     };
-    let opts = SynthOptions {
+    let opts = GonioOptions {
         material: args.material,
         size: args.size,
         lights,
@@ -101,7 +101,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         exposure: args.exposure,
         write_manifest: true,
     };
-    let report = btf::synthesize(&args.out_dir, &opts)?;
+    let report = btf::measure(&args.out_dir, &opts)?;
     crate::say!("{report}");
     Ok(())
 }

@@ -19,13 +19,13 @@
 //!    DESIGN.md §2) in which BTF angles are measured.
 //! 3. The hit's material (`material.rs`, [`material::Material::bsdf`]) becomes a
 //!    [`bsdf::Bsdf`] (`bsdf.rs`): the glTF metallic-roughness BRDF (GGX from `microfacet.rs`),
-//!    a Lambertian, or a BTF. A BTF material is `btf_material/` — `material.rs` maps the UV
+//!    a Lambertian, or a BTF. A BTF material is `btf_material/` — `mapping.rs` maps the UV
 //!    through the roller tile set (`btf_tiles.rs` builds or loads it, `btf_assign.rs` decides
 //!    which glTF material gets which dataset, `btf_params.rs` reads per-material settings from
 //!    glTF extras) to four source texels, `bsdf.rs` is the per-hit BSDF with the view weights
 //!    worked out once, `sampler.rs` the tabulated importance sampler of incident directions.
 //! 4. Evaluating the BTF leaves the tracer: the `btf` crate's [`btf::Btf::eval_taps`]
-//!    (`crates/btf/src/material.rs`) takes the (light, view, weight) triples that
+//!    (`crates/btf/src/evaluator.rs`) takes the (light, view, weight) triples that
 //!    `crates/btf/src/directions.rs` interpolates between measured directions (Delaunay
 //!    triangles from `delaunay.rs`) and reads the four texels from each slice — decoded slices
 //!    through the bounded `cache.rs` (`slice.rs` holds one), or resident factors (`factored.rs`,

@@ -1,9 +1,9 @@
-//! Shared bench fixtures: a synthesised dataset (cached under the target dir) and lookup traces.
+//! Shared bench fixtures: a dataset from the virtual gonioreflectometer (cached under the target dir) and lookup traces.
 #![allow(dead_code)]
 
 use btf::{
-    AzimuthConvention, Btf, BtfOptions, DirectionSpec, FileKind, Spherical, SynthMaterial,
-    SynthOptions,
+    AzimuthConvention, Btf, BtfOptions, DirectionSpec, FileKind, GonioOptions, ProceduralMaterial,
+    Spherical,
 };
 use glam::Vec3;
 use std::path::PathBuf;
@@ -26,8 +26,8 @@ pub struct Query {
 /// or a 16×16 coarse one under `--test`. Synthesised once and kept in the target dir.
 pub fn dataset() -> PathBuf {
     let (name, opts) = if quick() {
-        let o = SynthOptions {
-            material: SynthMaterial::Fabric,
+        let o = GonioOptions {
+            material: ProceduralMaterial::Fabric,
             size: 16,
             lights: DirectionSpec::coarse(),
             views: DirectionSpec::coarse(),
@@ -37,8 +37,8 @@ pub fn dataset() -> PathBuf {
         };
         ("btf-bench-fabric16-coarse", o)
     } else {
-        let o = SynthOptions {
-            material: SynthMaterial::Fabric,
+        let o = GonioOptions {
+            material: ProceduralMaterial::Fabric,
             size: 64,
             format: FileKind::Jpeg,
             exposure: 2.0,
@@ -48,7 +48,7 @@ pub fn dataset() -> PathBuf {
     };
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     if !dir.join("btf.json").is_file() {
-        let r = btf::synthesize(&dir, &opts).expect("synthesise bench dataset");
+        let r = btf::measure(&dir, &opts).expect("measure bench dataset");
         eprintln!("{r}");
     }
     dir

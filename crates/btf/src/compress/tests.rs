@@ -3,15 +3,15 @@
 use super::dfmf::tests::parse;
 use super::*;
 use crate::frame::Spherical;
-use crate::synth::{DirectionSpec, SynthMaterial, SynthOptions, synthesize};
+use crate::gonio::{DirectionSpec, GonioOptions, ProceduralMaterial, measure};
 use crate::{FileKind, open};
 use proptest::prelude::*;
 use std::path::Path;
 
 /// A tiny dataset: `size`² texels, 19 × 19 directions (rings 0/30/60°), 8-bit PNG.
 fn tiny(dir: &Path, size: u32) -> Box<dyn SliceSource> {
-    let opts = SynthOptions {
-        material: SynthMaterial::Fabric,
+    let opts = GonioOptions {
+        material: ProceduralMaterial::Fabric,
         size,
         lights: DirectionSpec::coarse(),
         views: DirectionSpec::coarse(),
@@ -20,7 +20,7 @@ fn tiny(dir: &Path, size: u32) -> Box<dyn SliceSource> {
         exposure: 1.0,
         write_manifest: true,
     };
-    synthesize(dir, &opts).unwrap();
+    measure(dir, &opts).unwrap();
     open(dir).unwrap()
 }
 

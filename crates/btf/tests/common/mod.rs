@@ -1,7 +1,7 @@
 //! Shared helpers: scratch folders and small synthetic datasets.
 #![allow(dead_code)]
 
-use btf::{DirectionSpec, FileKind, SynthMaterial, SynthOptions, synthesize};
+use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial, measure};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -28,8 +28,8 @@ impl Drop for Scratch {
     }
 }
 
-pub fn small_opts(material: SynthMaterial, size: u32, format: FileKind) -> SynthOptions {
-    SynthOptions {
+pub fn small_opts(material: ProceduralMaterial, size: u32, format: FileKind) -> GonioOptions {
+    GonioOptions {
         material,
         size,
         lights: DirectionSpec::coarse(),
@@ -44,8 +44,8 @@ pub fn small_opts(material: SynthMaterial, size: u32, format: FileKind) -> Synth
 /// A 16×16 coarse-ring (19 × 19) fabric dataset.
 pub fn small_dataset(tag: &str, format: FileKind, manifest: bool) -> Scratch {
     let s = Scratch::new(tag);
-    let mut o = small_opts(SynthMaterial::Fabric, 16, format);
+    let mut o = small_opts(ProceduralMaterial::Fabric, 16, format);
     o.write_manifest = manifest;
-    synthesize(&s.0, &o).unwrap();
+    measure(&s.0, &o).unwrap();
     s
 }

@@ -1,6 +1,6 @@
 //! The per-hit BSDF of a BTF material.
 
-use super::material::BtfMaterial;
+use super::mapping::BtfMaterial;
 use super::options::{BtfIndirect, BtfMode};
 use crate::bsdf::{BsdfSample, Bxdf};
 use btf::Weights3;

@@ -11,16 +11,16 @@
 //! mix in a uniform-hemisphere fraction, so f/pdf ≤ 2π·B/ε stays bounded everywhere.
 //!
 //! Files: [`options`] (mode, filter, bounce rule), [`sampler`] (the tabulated sampler),
-//! [`material`] (the dataset on a glTF material), [`bsdf`] (the material at one hit).
+//! [`mapping`] (the dataset mapped onto a glTF material), [`bsdf`] (the material at one hit).
 
 pub mod bsdf;
-pub mod material;
+pub mod mapping;
 pub mod options;
 pub mod sampler;
 #[cfg(test)]
 mod tests;
 
 pub use bsdf::BtfBsdf;
-pub use material::BtfMaterial;
+pub use mapping::BtfMaterial;
 pub use options::{BtfFilter, BtfIndirect, BtfMode};
 pub use sampler::BtfSampler;

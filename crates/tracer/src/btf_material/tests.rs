@@ -13,15 +13,15 @@ use std::sync::Arc;
 
 fn dataset() -> (tempfile::TempDir, Arc<Btf>) {
     let dir = tempfile::tempdir().unwrap();
-    let opts = btf::SynthOptions {
-        material: btf::SynthMaterial::Corduroy,
+    let opts = btf::GonioOptions {
+        material: btf::ProceduralMaterial::Corduroy,
         size: 8,
         lights: btf::DirectionSpec::coarse(),
         views: btf::DirectionSpec::coarse(),
         format: btf::FileKind::Png,
-        ..btf::SynthOptions::default()
+        ..btf::GonioOptions::default()
     };
-    btf::synthesize(dir.path(), &opts).unwrap();
+    btf::measure(dir.path(), &opts).unwrap();
     let b = Btf::open(dir.path(), btf::BtfOptions::default()).unwrap();
     (dir, Arc::new(b))
 }

@@ -1,4 +1,4 @@
-//! A BTF dataset placed on a glTF material.
+//! A BTF dataset mapped onto a glTF material: UV → enlarged texture → source texels, and the slices read there.
 
 use super::bsdf::BtfBsdf;
 use super::options::{BtfFilter, BtfIndirect, BtfMode};

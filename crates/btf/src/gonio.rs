@@ -14,7 +14,7 @@
 use crate::BtfError;
 use crate::convention::AzimuthConvention;
 use crate::directions::DirectionSet;
-use crate::imageio::{self, FileKind};
+use crate::image_io::{self, FileKind};
 use crate::manifest::{FORMAT_VERSION, MANIFEST_NAME, Manifest, ManifestSlice};
 use crate::slice::Encoding;
 use glam::Vec3;
@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 /// The procedural materials.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum SynthMaterial {
+pub enum ProceduralMaterial {
     /// Plain-weave fabric: red warp threads along the columns, cream weft threads along the rows.
     #[default]
     Fabric,
@@ -35,13 +35,13 @@ pub enum SynthMaterial {
     Wood,
 }
 
-impl std::str::FromStr for SynthMaterial {
+impl std::str::FromStr for ProceduralMaterial {
     type Err = BtfError;
     fn from_str(s: &str) -> Result<Self, BtfError> {
         match s.to_ascii_lowercase().as_str() {
-            "fabric" => Ok(SynthMaterial::Fabric),
-            "corduroy" => Ok(SynthMaterial::Corduroy),
-            "wood" => Ok(SynthMaterial::Wood),
+            "fabric" => Ok(ProceduralMaterial::Fabric),
+            "corduroy" => Ok(ProceduralMaterial::Corduroy),
+            "wood" => Ok(ProceduralMaterial::Wood),
             _ => Err(BtfError::Options(format!(
                 "unknown material `{s}`; use fabric, corduroy or wood"
             ))),
@@ -65,7 +65,7 @@ pub enum DirectionSpec {
 pub const MAX_RING_AZIMUTHS: u32 = 360;
 
 /// The most slices (lights × views) a synthetic dataset may have.
-pub const MAX_SYNTH_SLICES: u64 = 100_000;
+pub const MAX_GONIO_SLICES: u64 = 100_000;
 
 impl DirectionSpec {
     /// A coarse set: θ = 0, 30, 60° with 1, 6, 12 azimuths (19 directions).
@@ -147,11 +147,11 @@ impl std::str::FromStr for DirectionSpec {
     }
 }
 
-/// Options of [`synthesize`].
+/// Options of [`measure`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct SynthOptions {
+pub struct GonioOptions {
     /// The material.
-    pub material: SynthMaterial,
+    pub material: ProceduralMaterial,
     /// Slice width and height in texels (the sample tiles seamlessly at this period).
     pub size: u32,
     /// Light directions.
@@ -168,10 +168,10 @@ pub struct SynthOptions {
     pub write_manifest: bool,
 }
 
-impl Default for SynthOptions {
+impl Default for GonioOptions {
     fn default() -> Self {
-        SynthOptions {
-            material: SynthMaterial::Fabric,
+        GonioOptions {
+            material: ProceduralMaterial::Fabric,
             size: 256,
             lights: DirectionSpec::Bonn,
             views: DirectionSpec::Bonn,
@@ -183,9 +183,9 @@ impl Default for SynthOptions {
     }
 }
 
-/// What [`synthesize`] wrote.
+/// What [`measure`] wrote.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SynthReport {
+pub struct GonioReport {
     /// The dataset folder.
     pub out_dir: PathBuf,
     /// Number of light directions.
@@ -202,7 +202,7 @@ pub struct SynthReport {
     pub elapsed: Duration,
 }
 
-impl std::fmt::Display for SynthReport {
+impl std::fmt::Display for GonioReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
@@ -244,7 +244,7 @@ fn rand01(seed: u64, a: i64, b: i64) -> f32 {
 /// The procedural sample: height and albedo at any point, periodic with period `size`.
 #[derive(Debug, Clone)]
 pub(crate) struct Sample {
-    material: SynthMaterial,
+    material: ProceduralMaterial,
     size: f32,
     seed: u64,
     /// Thread / ridge period in texels.
@@ -252,13 +252,13 @@ pub(crate) struct Sample {
 }
 
 impl Sample {
-    pub(crate) fn new(material: SynthMaterial, size: u32, seed: u64) -> Sample {
+    pub(crate) fn new(material: ProceduralMaterial, size: u32, seed: u64) -> Sample {
         let s = size as f32;
         let count = match material {
             // An even number of threads, so that the weave parity tiles.
-            SynthMaterial::Fabric => ((s / 32.0).round() as u32).max(1) * 2,
-            SynthMaterial::Corduroy => ((s / 24.0).round() as u32).max(2),
-            SynthMaterial::Wood => ((s / 40.0).round() as u32).max(2),
+            ProceduralMaterial::Fabric => ((s / 32.0).round() as u32).max(1) * 2,
+            ProceduralMaterial::Corduroy => ((s / 24.0).round() as u32).max(2),
+            ProceduralMaterial::Wood => ((s / 40.0).round() as u32).max(2),
         };
         Sample {
             material,
@@ -270,15 +270,15 @@ impl Sample {
 
     fn gloss(&self) -> Gloss {
         match self.material {
-            SynthMaterial::Fabric => Gloss {
+            ProceduralMaterial::Fabric => Gloss {
                 ks: 0.08,
                 alpha: 0.45,
             },
-            SynthMaterial::Corduroy => Gloss {
+            ProceduralMaterial::Corduroy => Gloss {
                 ks: 0.05,
                 alpha: 0.6,
             },
-            SynthMaterial::Wood => Gloss {
+            ProceduralMaterial::Wood => Gloss {
                 ks: 0.3,
                 alpha: 0.12,
             },
@@ -297,7 +297,7 @@ impl Sample {
         let x = x.rem_euclid(self.size);
         let y = y.rem_euclid(self.size);
         match self.material {
-            SynthMaterial::Fabric => {
+            ProceduralMaterial::Fabric => {
                 let (r, a) = (0.24 * p, 0.1 * p);
                 let half = 0.46 * p;
                 let i = (x / p).floor();
@@ -334,7 +334,7 @@ impl Sample {
                     (weft, [0.80 * k, 0.72 * k, 0.52 * k])
                 }
             }
-            SynthMaterial::Corduroy => {
+            ProceduralMaterial::Corduroy => {
                 let i = (x / p).floor();
                 let d = (x - (i + 0.5) * p) / (0.46 * p);
                 let dome = (1.0 - d * d).max(0.0).sqrt();
@@ -344,7 +344,7 @@ impl Sample {
                 let k = 0.55 + 0.45 * dome;
                 (h, [0.36 * k * (0.9 + 0.2 * pile), 0.26 * k, 0.13 * k])
             }
-            SynthMaterial::Wood => {
+            ProceduralMaterial::Wood => {
                 let s = self.size;
                 // Integer frequencies keep the grain periodic over the sample.
                 let wave =
@@ -549,7 +549,7 @@ fn ext(kind: FileKind) -> &'static str {
 }
 
 /// Renders and writes the dataset into `out_dir` (created if needed; existing slice files are replaced).
-pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, BtfError> {
+pub fn measure(out_dir: &Path, opts: &GonioOptions) -> Result<GonioReport, BtfError> {
     let start = Instant::now();
     if !(4..=8192).contains(&opts.size) {
         return Err(BtfError::Options(format!(
@@ -566,9 +566,9 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
     opts.lights.check()?;
     opts.views.check()?;
     let slices = opts.lights.count() * opts.views.count();
-    if slices > MAX_SYNTH_SLICES {
+    if slices > MAX_GONIO_SLICES {
         return Err(BtfError::Options(format!(
-            "{} light × {} view directions make {slices} slices, more than the {MAX_SYNTH_SLICES} a \
+            "{} light × {} view directions make {slices} slices, more than the {MAX_GONIO_SLICES} a \
              synthetic dataset may have (Bonn's 81 × 81 make 6561); use fewer directions",
             opts.lights.count(),
             opts.views.count()
@@ -607,7 +607,7 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
                     ext(opts.format)
                 );
                 let path = dir.join(&name);
-                let b = imageio::write(
+                let b = image_io::write(
                     &path,
                     opts.size,
                     opts.size,
@@ -664,7 +664,7 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
             sample_size_mm: None,
             mean_color: slices[fl * nv + fv].mean,
             generator: Some(format!(
-                "btf::synth {:?} seed {} exposure {}",
+                "btf::gonio {:?} seed {} exposure {}",
                 opts.material, opts.seed, opts.exposure
             )),
             slices,
@@ -673,7 +673,7 @@ pub fn synthesize(out_dir: &Path, opts: &SynthOptions) -> Result<SynthReport, Bt
         m.save(&p)?;
         bytes += std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
     }
-    Ok(SynthReport {
+    Ok(GonioReport {
         out_dir: out_dir.to_path_buf(),
         lights: nl,
         views: nv,
@@ -701,9 +701,9 @@ mod tests {
     #[test]
     fn samples_tile_periodically() {
         for m in [
-            SynthMaterial::Fabric,
-            SynthMaterial::Corduroy,
-            SynthMaterial::Wood,
+            ProceduralMaterial::Fabric,
+            ProceduralMaterial::Corduroy,
+            ProceduralMaterial::Wood,
         ] {
             let s = Sample::new(m, 48, 3);
             for k in 0..50 {
@@ -752,7 +752,7 @@ mod tests {
         // Bonn orientation: a light at φ = 0 sits toward the image's left edge, so on each vertical ridge
         // the left flank is lit and the right flank is dark (self-shadowed or facing away).
         let size = 32;
-        let s = Sample::new(SynthMaterial::Corduroy, size, 1);
+        let s = Sample::new(ProceduralMaterial::Corduroy, size, 1);
         let grid = HeightGrid::new(&s, size);
         let conv = AzimuthConvention::BONN;
         let wi = conv.from_dataset(crate::frame::Spherical::from_degrees(60.0, 0.0).to_local());

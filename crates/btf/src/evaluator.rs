@@ -84,7 +84,7 @@ pub fn bilinear_taps(x: f32, y: f32, w: u32, h: u32) -> ([(u32, u32); 4], [f32; 
 }
 
 /// Up to nine (light, view, weight) triples; the count says how many are in use.
-pub type Pairs9 = [(u32, u32, f32); 9];
+pub type SliceWeights9 = [(u32, u32, f32); 9];
 
 /// Where evaluations read the data from.
 // One per dataset, so the cache's size inline costs nothing; a box would add a load per lookup.
@@ -300,7 +300,7 @@ impl Btf {
     /// The (light, view, weight) triples for local directions (texture frame, pointing away from the
     /// surface); `None` below the horizon. No slice is loaded.
     #[inline]
-    pub fn weights(&self, wi_local: Vec3, wo_local: Vec3) -> Option<(Pairs9, usize)> {
+    pub fn weights(&self, wi_local: Vec3, wo_local: Vec3) -> Option<(SliceWeights9, usize)> {
         let wl = self.light_weights(wi_local)?;
         let wv = self.view_weights(wo_local)?;
         Some(combine(&wl, &wv))
@@ -454,7 +454,7 @@ impl Btf {
     /// Mean linear RGB of every slice, indexed light · views + view, for importance sampling of lights
     /// and directions.
     ///
-    /// From the manifest when recorded (synthesised datasets record it); otherwise computed on the first
+    /// From the manifest when recorded (datasets from the virtual gonioreflectometer record it); otherwise computed on the first
     /// call by decoding every slice once in parallel (bypassing the cache, so it does not disturb it):
     /// about as long as reading the dataset once (seconds for 6561 Bonn JPEGs on two cores).
     pub fn mean_reflectance_table(&self) -> Result<&[Vec3], BtfError> {
