@@ -47,6 +47,19 @@ impl Drop for Scratch {
     }
 }
 
+/// The render options of the error tables: an 8×8 image, one sample, two bounces — enough to
+/// reach every check, too little to take time.
+pub const SMALL_RENDER: [&str; 8] = [
+    "--width",
+    "8",
+    "--height",
+    "8",
+    "--spp",
+    "1",
+    "--max-depth",
+    "2",
+];
+
 /// The `btf-trace` binary that `cargo test --workspace` built next to this test executable.
 ///
 /// Cargo builds a package's binaries whenever that package has integration tests, and

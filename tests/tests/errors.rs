@@ -78,16 +78,6 @@ fn malformed_inputs_fail_cleanly() {
     let out_dir = tmp.join("out");
     std::fs::create_dir_all(&out_dir).unwrap();
     let out = out_dir.join("render.png");
-    let small = [
-        "--width",
-        "8",
-        "--height",
-        "8",
-        "--spp",
-        "1",
-        "--max-depth",
-        "2",
-    ];
 
     // Scenes.
     let mk_scene = |name: &str, plane: Plane| -> PathBuf {
@@ -222,7 +212,7 @@ fn malformed_inputs_fail_cleanly() {
     };
     let with = |scene: &Path, extra: &[&str]| -> Vec<OsString> {
         let mut v = vec![p(scene)];
-        v.extend(os(&small));
+        v.extend(os(&btf_trace_tests::SMALL_RENDER));
         v.extend(os(extra));
         v.push("-o".into());
         v.push(p(&out));

@@ -502,21 +502,10 @@ fn report(class: &str, failures: Vec<String>, count: usize) {
     );
 }
 
-const SMALL: [&str; 8] = [
-    "--width",
-    "8",
-    "--height",
-    "8",
-    "--spp",
-    "1",
-    "--max-depth",
-    "2",
-];
-
 /// `SCENE` small options `-o OUT` and `extra`.
 fn render_args(scene: &Path, out: &Path, extra: &[&str]) -> Vec<OsString> {
     let mut v = vec![scene.as_os_str().to_owned()];
-    v.extend(os(&SMALL));
+    v.extend(os(&btf_trace_tests::SMALL_RENDER));
     v.extend(os(extra));
     v.push("-o".into());
     v.push(out.as_os_str().to_owned());

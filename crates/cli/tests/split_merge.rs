@@ -15,19 +15,15 @@ fn cornell() -> PathBuf {
 
 /// Renders the Cornell box at `w × h` with `extra` options into `out`.
 fn render(w: u32, h: u32, extra: &[&str], out: &Path) -> String {
+    render_scene(&cornell(), 5, w, h, extra, out)
+}
+
+fn render_scene(scene: &Path, seed: u64, w: u32, h: u32, extra: &[&str], out: &Path) -> String {
     let o = bin()
-        .arg(cornell())
+        .arg(scene)
         .args(["--width", &w.to_string(), "--height", &h.to_string()])
-        .args([
-            "--spp",
-            "2",
-            "--max-depth",
-            "3",
-            "--threads",
-            "2",
-            "--seed",
-            "5",
-        ])
+        .args(["--spp", "2", "--max-depth", "3", "--threads", "2"])
+        .args(["--seed", &seed.to_string()])
         .args(extra)
         .arg("-o")
         .arg(out)
@@ -137,23 +133,7 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
         "overlaps",
     );
     // Foreign: another seed (settings), another size, another scene.
-    let o = bin()
-        .arg(cornell())
-        .args([
-            "--width",
-            "15",
-            "--height",
-            "13",
-            "--spp",
-            "2",
-            "--max-depth",
-            "3",
-        ])
-        .args(["--seed", "6", "--crop", "4,5,15,13", "-o"])
-        .arg(d("seed6.exr"))
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    render_scene(&cornell(), 6, w, h, &["--crop", "4,5,15,13"], &d("seed6.exr"));
     merge_refuses(
         &[parts[..3].to_vec(), vec![d("seed6.exr")]].concat(),
         "seed6.exr",
@@ -177,23 +157,7 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
             std::fs::copy(&p, d(p.file_name().unwrap().to_str().unwrap())).unwrap();
         }
     }
-    let o = bin()
-        .arg(&other_scene)
-        .args([
-            "--width",
-            "15",
-            "--height",
-            "13",
-            "--spp",
-            "2",
-            "--max-depth",
-            "3",
-        ])
-        .args(["--seed", "5", "--crop", "4,5,15,13", "-o"])
-        .arg(d("scene2.exr"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_scene(&other_scene, 5, w, h, &["--crop", "4,5,15,13"], &d("scene2.exr"));
     merge_refuses(
         &[parts[..3].to_vec(), vec![d("scene2.exr")]].concat(),
         "scene2.exr",

@@ -78,14 +78,9 @@ impl PunctualLight {
                 position,
                 intensity,
             } => {
-                let d = position - p;
-                let r2 = d.length_squared();
-                if r2 <= 0.0 {
-                    return None;
-                }
-                let r = r2.sqrt();
+                let (wi, r, r2) = toward(position, p)?;
                 Some(LightSample {
-                    wi: d / r,
+                    wi,
                     distance: r,
                     li: intensity / r2,
                 })
@@ -97,13 +92,7 @@ impl PunctualLight {
                 cos_inner,
                 cos_outer,
             } => {
-                let d = position - p;
-                let r2 = d.length_squared();
-                if r2 <= 0.0 {
-                    return None;
-                }
-                let r = r2.sqrt();
-                let wi = d / r;
+                let (wi, r, r2) = toward(position, p)?;
                 let cd = direction.dot(-wi);
                 // glTF's recommended falloff: a smoothstep-like square of the linear ramp.
                 let scale = 1.0 / (cos_inner - cos_outer).max(1e-3);
@@ -125,6 +114,18 @@ impl PunctualLight {
             }),
         }
     }
+}
+
+/// The unit direction from `p` to a light at `position`, the distance and its square; `None` at
+/// the light itself.
+fn toward(position: Vec3, p: Vec3) -> Option<(Vec3, f32, f32)> {
+    let d = position - p;
+    let r2 = d.length_squared();
+    if r2 <= 0.0 {
+        return None;
+    }
+    let r = r2.sqrt();
+    Some((d / r, r, r2))
 }
 
 #[cfg(test)]

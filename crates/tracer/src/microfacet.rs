@@ -98,24 +98,28 @@ pub fn reflect(w: Vec3, h: Vec3) -> Vec3 {
 mod tests {
     use super::*;
 
+    /// ∫ f dω over the upper hemisphere by the midpoint rule in (cos θ, φ), where dω = d(cos θ) dφ,
+    /// which resolves narrow peaks around the normal; `f` gets h and its cos θ.
+    fn hemisphere_integral(nt: usize, np: usize, f: impl Fn(Vec3, f64) -> f64) -> f64 {
+        let mut sum = 0.0f64;
+        for i in 0..nt {
+            let c = (i as f64 + 0.5) / nt as f64;
+            let s = (1.0 - c * c).sqrt();
+            for j in 0..np {
+                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
+                let h = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32);
+                sum += f(h, c);
+            }
+        }
+        sum * (1.0 / nt as f64) * (2.0 * std::f64::consts::PI / np as f64)
+    }
+
     /// ∫ D(h) cos θ_h dω = 1 (the projected microfacet area is the macro-surface area).
     #[test]
     fn ndf_is_normalised() {
         for &alpha in &[0.05f32, 0.2, 0.5, 1.0] {
             let g = Ggx::new(alpha);
-            let (nt, np) = (4000, 8);
-            let mut sum = 0.0f64;
-            // Substitute cos θ = c to resolve the peak at small α: dω = dc dφ.
-            for i in 0..nt {
-                let c = (i as f64 + 0.5) / nt as f64;
-                let s = (1.0 - c * c).sqrt();
-                for j in 0..np {
-                    let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
-                    let h = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32);
-                    sum += g.d(h) as f64 * c;
-                }
-            }
-            let integral = sum * (1.0 / nt as f64) * (2.0 * std::f64::consts::PI / np as f64);
+            let integral = hemisphere_integral(4000, 8, |h, c| g.d(h) as f64 * c);
             let tol = if alpha < 0.1 { 2e-2 } else { 2e-3 };
             assert!((integral - 1.0).abs() < tol, "alpha {alpha}: {integral}");
         }
@@ -126,18 +130,7 @@ mod tests {
     fn visible_normals_are_normalised() {
         let g = Ggx::new(0.4);
         let wo = Vec3::new(0.6, 0.1, 0.5).normalize();
-        let (nt, np) = (1000, 200);
-        let mut sum = 0.0f64;
-        for i in 0..nt {
-            let c = (i as f64 + 0.5) / nt as f64;
-            let s = (1.0 - c * c).sqrt();
-            for j in 0..np {
-                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
-                let h = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32);
-                sum += g.visible_pdf(wo, h) as f64;
-            }
-        }
-        let integral = sum * (1.0 / nt as f64) * (2.0 * std::f64::consts::PI / np as f64);
+        let integral = hemisphere_integral(1000, 200, |h, _| g.visible_pdf(wo, h) as f64);
         // Separable Smith G1 makes this exact only for the uncorrelated model: 1 within quadrature.
         assert!((integral - 1.0).abs() < 5e-3, "{integral}");
     }

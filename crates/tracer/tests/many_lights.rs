@@ -3,42 +3,17 @@
 //! light at equal samples"), and the choice is unbiased: 10⁵ lights of intensity I/10⁵ clustered
 //! within 10⁻³ of one point give the image of one light of intensity I there.
 
-use glam::{Mat4, Vec2, Vec3, Vec4};
+mod common;
+
+use glam::Vec3;
 use std::time::{Duration, Instant};
-use tracer::camera::{CameraDesc, Projection};
 use tracer::light::PunctualLight;
-use tracer::material::{Material, MaterialSlot};
-use tracer::scene::{MeshData, SceneBuilder};
 use tracer::{RenderSettings, Scene};
 
 const LIGHTS: usize = 100_000;
 
 fn scene(lights: usize) -> Scene {
-    let mut b = SceneBuilder::new("many-lights");
-    let m = b.add_material(MaterialSlot {
-        name: None,
-        double_sided: false,
-        material: Material::Lambert {
-            albedo: Vec3::splat(0.5),
-            emission: Vec3::ZERO,
-        },
-    });
-    let s = 4.0;
-    b.add_mesh(
-        &MeshData {
-            positions: vec![
-                Vec3::new(-s, 0.0, -s),
-                Vec3::new(s, 0.0, -s),
-                Vec3::new(s, 0.0, s),
-                Vec3::new(-s, 0.0, s),
-            ],
-            normals: vec![Vec3::Y; 4],
-            uv0: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
-            indices: vec![[0, 2, 1], [0, 3, 2]],
-            ..MeshData::default()
-        },
-        m,
-    );
+    let mut b = common::lambert_plane_from_above("many-lights", 0.5);
     // A deterministic cloud of radius 1e-3 around (0.3, 1.5, 0), total intensity 3 W/sr.
     let mut r = tracer::sampler::Sampler::new(11, 0, 0);
     for i in 0..lights {
@@ -58,15 +33,6 @@ fn scene(lights: usize) -> Scene {
             intensity: Vec3::splat(3.0 * weight),
         });
     }
-    let to_world = Mat4::from_cols(Vec4::X, Vec4::NEG_Z, Vec4::Y, Vec4::new(0.0, 5.0, 0.0, 1.0));
-    b.add_camera(CameraDesc {
-        name: None,
-        projection: Projection::Orthographic {
-            xmag: 2.0,
-            ymag: 2.0,
-        },
-        to_world,
-    });
     b.build()
 }
 

@@ -1,9 +1,11 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use glam::{Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use std::path::PathBuf;
-use tracer::scene::MeshData;
+use tracer::camera::{CameraDesc, Projection};
+use tracer::material::{Material, MaterialSlot};
+use tracer::scene::{MeshData, SceneBuilder};
 
 /// The workspace root (two levels above this crate).
 pub fn workspace_root() -> PathBuf {
@@ -44,4 +46,45 @@ pub fn uv_sphere(center: Vec3, radius: f32, seg: u32, rings: u32) -> MeshData {
         }
     }
     m
+}
+
+/// A Lambertian square of side 8 in the plane y = 0 (normal +Y), seen straight down by an
+/// orthographic camera at y = 5 whose image covers x, z ∈ [−2, 2] (camera x = world x, image rows
+/// growing with z): the set-up of the closed-form plane tests. Add lights, then `build`.
+pub fn lambert_plane_from_above(name: &str, albedo: f32) -> SceneBuilder {
+    let mut b = SceneBuilder::new(name);
+    let m = b.add_material(MaterialSlot {
+        name: None,
+        double_sided: false,
+        material: Material::Lambert {
+            albedo: Vec3::splat(albedo),
+            emission: Vec3::ZERO,
+        },
+    });
+    let s = 4.0;
+    b.add_mesh(
+        &MeshData {
+            positions: vec![
+                Vec3::new(-s, 0.0, -s),
+                Vec3::new(s, 0.0, -s),
+                Vec3::new(s, 0.0, s),
+                Vec3::new(-s, 0.0, s),
+            ],
+            normals: vec![Vec3::Y; 4],
+            uv0: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
+            indices: vec![[0, 2, 1], [0, 3, 2]],
+            ..MeshData::default()
+        },
+        m,
+    );
+    let to_world = Mat4::from_cols(Vec4::X, Vec4::NEG_Z, Vec4::Y, Vec4::new(0.0, 5.0, 0.0, 1.0));
+    b.add_camera(CameraDesc {
+        name: None,
+        projection: Projection::Orthographic {
+            xmag: 2.0,
+            ymag: 2.0,
+        },
+        to_world,
+    });
+    b
 }
