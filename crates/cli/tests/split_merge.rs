@@ -133,7 +133,14 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
         "overlaps",
     );
     // Foreign: another seed (settings), another size, another scene.
-    render_scene(&cornell(), 6, w, h, &["--crop", "4,5,15,13"], &d("seed6.exr"));
+    render_scene(
+        &cornell(),
+        6,
+        w,
+        h,
+        &["--crop", "4,5,15,13"],
+        &d("seed6.exr"),
+    );
     merge_refuses(
         &[parts[..3].to_vec(), vec![d("seed6.exr")]].concat(),
         "seed6.exr",
@@ -157,7 +164,14 @@ fn merged_crops_are_the_full_render_file_and_bad_parts_are_refused() {
             std::fs::copy(&p, d(p.file_name().unwrap().to_str().unwrap())).unwrap();
         }
     }
-    render_scene(&other_scene, 5, w, h, &["--crop", "4,5,15,13"], &d("scene2.exr"));
+    render_scene(
+        &other_scene,
+        5,
+        w,
+        h,
+        &["--crop", "4,5,15,13"],
+        &d("scene2.exr"),
+    );
     merge_refuses(
         &[parts[..3].to_vec(), vec![d("scene2.exr")]].concat(),
         "scene2.exr",
