@@ -249,7 +249,8 @@ pub fn read_animations(
             let sampler = channel.sampler();
             let (input, output) = (sampler.input(), sampler.output());
             for acc in [&input, &output] {
-                if let Some(e) = crate::loader::accessor_layout_error(acc, &buffer_len) {
+                if let Some(e) = crate::loader::workarounds::accessor_layout_error(acc, &buffer_len)
+                {
                     return Err(fail(c, e));
                 }
             }

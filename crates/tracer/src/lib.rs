@@ -38,10 +38,14 @@
 //!    writes the file. `aov.rs` renders the first-hit outputs (texture-space angles, UV, normals,
 //!    albedo) that stop after step 3.
 //!
-//! Before step 1, `loader.rs` has read the glTF file into the scene (`texture.rs` holds its
-//! images), after `node_graph.rs` checked that the nodes form trees, `gltf_import.rs` read the
-//! buffers and images within the sizes the file states, and `gltf_checks.rs` checked physical
-//! parameters against the ranges of the specification. For an animation, `animation.rs` samples the file's channels at a frame's time,
+//! Before step 1, `loader/` has read the glTF file into the scene (`texture.rs` holds its
+//! images): `loader/mod.rs` runs the load, `workarounds.rs` refuses what the gltf crate would
+//! panic on, `import.rs` reads buffers and images within the sizes the file states,
+//! `textures.rs` decodes images, `materials.rs` converts materials, `node_graph.rs` checks that
+//! the nodes form trees, `nodes.rs` walks them (transforms, cameras, lights), `mesh.rs` reads
+//! primitives and their attributes, `tangents.rs` generates tangents for normal maps, and
+//! `ranges.rs` checks physical parameters against the ranges of the specification. For an
+//! animation, `animation.rs` samples the file's channels at a frame's time,
 //! `pose.rs` re-places meshes, cameras and lights from the node hierarchy, and `refit.rs` updates
 //! the BVH's boxes instead of rebuilding it.
 //!
@@ -62,8 +66,6 @@ pub mod env;
 pub mod error;
 pub mod film;
 pub mod frame;
-pub mod gltf_checks;
-pub mod gltf_import;
 pub mod image_io;
 pub mod integrator;
 pub mod interaction;
@@ -72,7 +74,6 @@ pub mod light_sampler;
 pub mod loader;
 pub mod material;
 pub mod microfacet;
-pub mod node_graph;
 pub mod part;
 pub mod pose;
 pub mod refit;

@@ -303,7 +303,7 @@ pub fn scene_hash(scene: &Path, extra: &[&Path]) -> std::io::Result<String> {
     let read = |path: &Path, what: &str, limit: u64| {
         fileio::read_limited(path, what, limit).map_err(std::io::Error::other)
     };
-    let bytes = read(scene, "scene", crate::gltf_import::MAX_SCENE_BYTES)?;
+    let bytes = read(scene, "scene", crate::loader::import::MAX_SCENE_BYTES)?;
     let mut h = Sha256::new();
     h.update(b"scene\0");
     h.update((bytes.len() as u64).to_le_bytes());
@@ -333,12 +333,12 @@ pub fn scene_hash(scene: &Path, extra: &[&Path]) -> std::io::Result<String> {
             let file = dir.join(&decoded);
             let data = match length {
                 Some(n) => {
-                    fileio::read_prefix(&file, "buffer", n, crate::gltf_import::MAX_BUFFER_BYTES)
+                    fileio::read_prefix(&file, "buffer", n, crate::loader::import::MAX_BUFFER_BYTES)
                 }
                 None => fileio::read_limited(
                     &file,
                     "texture",
-                    crate::gltf_import::MAX_TEXTURE_FILE_BYTES,
+                    crate::loader::import::MAX_TEXTURE_FILE_BYTES,
                 ),
             };
             if let Ok(data) = data {
