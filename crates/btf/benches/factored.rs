@@ -117,6 +117,45 @@ fn bench(c: &mut Criterion) {
             taps / raw_taps
         );
     }
+    // The kernel alone, dispatched (AVX2 + FMA where the CPU has them) against the portable
+    // loops over the same factors, interleaved in one run.
+    println!("\n  factors only (Factors::eval, taps made beforehand), dispatched vs portable:");
+    for (name, b) in [
+        ("same geometry", &small),
+        ("UBO2014 geometry", &big),
+        ("UBO2014, Ylog (model 11)", &big_log),
+    ] {
+        let f = b.factors().unwrap();
+        let size = b.width() as f32;
+        let trace = random_trace(4096, size, 17);
+        let pre: Vec<_> = trace
+            .iter()
+            .map(|q| {
+                let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
+                let taps = btf::material::bilinear_taps(q.x, q.y, b.width(), b.height());
+                (pairs, k, taps)
+            })
+            .collect();
+        let (mut fast, mut port) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            let (t, _) = per_call(n / 2, |i| {
+                let (pairs, k, (t, w)) = &pre[i % pre.len()];
+                black_box(f.eval(&pairs[..*k], t, w));
+            });
+            fast = fast.min(t);
+            let (t, _) = per_call(n / 2, |i| {
+                let (pairs, k, (t, w)) = &pre[i % pre.len()];
+                black_box(f.eval_portable(&pairs[..*k], t, w));
+            });
+            port = port.min(t);
+        }
+        println!(
+            "  {name:<28} {} {fast:>6.1} ns/call, portable {port:>6.1} ns/call: {:.2}× faster ({:.2}× raw eval_taps)",
+            f.kernel_name(),
+            port / fast,
+            fast / raw_taps
+        );
+    }
     let mut g = c.benchmark_group("factored_warm");
     g.throughput(Throughput::Elements(1));
     for (name, b) in [

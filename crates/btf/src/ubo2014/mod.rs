@@ -15,7 +15,7 @@ use crate::BtfError;
 use crate::convention::AzimuthConvention;
 use crate::dataset::SliceSource;
 use crate::directions::DirectionSet;
-use crate::factored::{Factors, Side, padded};
+use crate::factored::{Factors, Kernels, Side, padded};
 use crate::slice::{Encoding, SampleKind, Slice, SliceData};
 pub use color::ColorModel;
 use glam::Vec3;
@@ -127,6 +127,7 @@ impl Ubo2014File {
         let cos_light = (!p.meta.cosine_flag)
             .then(|| lights.directions().iter().map(|d| d.z.max(0.0)).collect());
         let scalar_sizes = p.factors.iter().map(|f| f.scalar_size).collect();
+        let kernels = Kernels::select(kp, angular.shared, spatial.shared);
         let factors = Factors {
             k,
             kp,
@@ -137,6 +138,7 @@ impl Ubo2014File {
             lights: nl,
             width: p.width,
             height: p.height,
+            kernels,
         };
         Ok(Ubo2014File {
             path: path.to_path_buf(),
@@ -210,7 +212,7 @@ fn scatter(
     for r in 0..rows {
         let (row, c) = to(r);
         let start = row * side.stride + side.offset[c];
-        side.data[start..start + k].copy_from_slice(&m[r * k..(r + 1) * k]);
+        side.data_mut()[start..start + k].copy_from_slice(&m[r * k..(r + 1) * k]);
     }
 }
 

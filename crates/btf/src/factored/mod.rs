@@ -3,51 +3,92 @@
 //! (light, view) pair and a spatial factor row per texel. Nothing is ever expanded to slices.
 //!
 //! Layout for the hot loop: every factor row holds the three channels' K values back to back,
-//! each padded with zeros to a multiple of 8 (`kp`), f32; a channel whose factor is shared by all
-//! channels (FMF's spatial or angular side) is stored once and read at offset 0. Linear colour
-//! models blend first — the angular rows by the up to 9 direction weights, the spatial rows by the
-//! 4 bilinear weights — and then take one K-long dot product per channel; logarithmic models
-//! decode every (pair, tap) product and blend the decoded values, as a raw dataset blends its
-//! decoded slices.
+//! each padded with zeros to a multiple of 8 (`kp`), f32, and starts on a 64-byte cache line; a
+//! channel whose factor is shared by all channels (FMF's spatial or angular side) is stored once
+//! and read at offset 0. Linear colour models blend first — the angular rows by the up to 9
+//! direction weights, the spatial rows by the 4 bilinear weights — and then take one K-long dot
+//! product per channel; logarithmic models decode every (pair, tap) product and blend the
+//! decoded values, as a raw dataset blends its decoded slices.
+//!
+//! The kernels are chosen once per dataset at run time ([`kernel`]): AVX2 + FMA where the CPU
+//! has them (the build targets baseline x86-64), the portable loops elsewhere.
+
+mod kernel;
+#[cfg(test)]
+mod tests;
 
 use crate::ubo2014::color::ColorModel;
 use glam::Vec3;
+pub(crate) use kernel::Kernels;
 
 /// Components are padded to a multiple of this (one AVX register of f32).
-const LANES: usize = 8;
-/// Blend buffers up to this many floats live on the stack.
-const STACK: usize = 3 * 64;
+pub(crate) const LANES: usize = 8;
+/// Floats per cache line: rows start on one.
+const LINE: usize = 16;
+
+/// One cache line of factor values; the storage unit of a [`Side`], so rows are line-aligned.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Line([f32; LINE]);
 
 /// One side (angular or spatial) of a factorisation in the hot-loop layout.
 #[derive(Debug, Clone)]
 pub(crate) struct Side {
     /// Row-major, `stride` floats per row.
-    pub data: Vec<f32>,
-    /// Floats per row: 3·kp, or kp when all channels share the side.
+    lines: Vec<Line>,
+    /// Rows held.
+    rows: usize,
+    /// Floats per row: 3·kp, or kp when all channels share the side, rounded up to a line.
     pub stride: usize,
     /// Where channel c's kp values start in a row.
     pub offset: [usize; 3],
+    /// Whether all channels share this side (stored once).
+    pub shared: bool,
 }
 
 impl Side {
     /// An empty side of `rows` rows, per channel or shared.
     pub fn zeros(rows: usize, kp: usize, shared: bool) -> Side {
-        let stride = if shared { kp } else { 3 * kp };
+        let used = if shared { kp } else { 3 * kp };
+        let stride = used.div_ceil(LINE) * LINE;
         Side {
-            data: vec![0.0; rows * stride],
+            lines: vec![Line::default(); rows * stride / LINE],
+            rows,
             stride,
             offset: if shared { [0; 3] } else { [0, kp, 2 * kp] },
+            shared,
         }
+    }
+
+    /// All values, row-major.
+    #[inline(always)]
+    pub fn data(&self) -> &[f32] {
+        // SAFETY: `Line` is `repr(C)` over `[f32; LINE]`, so the lines are LINE·len contiguous f32.
+        unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast(), self.lines.len() * LINE) }
+    }
+
+    /// All values, row-major, for filling.
+    pub fn data_mut(&mut self) -> &mut [f32] {
+        // SAFETY: as in `data`, with the unique borrow of the lines.
+        unsafe {
+            std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast(), self.lines.len() * LINE)
+        }
+    }
+
+    /// Rows held.
+    #[inline(always)]
+    pub fn rows(&self) -> usize {
+        self.rows
     }
 
     #[inline(always)]
     fn row(&self, r: usize) -> &[f32] {
-        &self.data[r * self.stride..(r + 1) * self.stride]
+        &self.data()[r * self.stride..(r + 1) * self.stride]
     }
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.data.len() * 4
+        self.lines.len() * LINE * 4
     }
 }
 
@@ -68,6 +109,8 @@ pub struct Factors {
     pub(crate) lights: usize,
     pub(crate) width: u32,
     pub(crate) height: u32,
+    /// The evaluation kernels for this layout and CPU ([`Kernels::select`]).
+    pub(crate) kernels: Kernels,
 }
 
 impl Factors {
@@ -88,6 +131,12 @@ impl Factors {
             + self.cos_light.as_ref().map_or(0, |c| c.len() * 4)
     }
 
+    /// The name of the evaluation kernel in use (`"avx2+fma"`, `"portable"`), for `info` and
+    /// benchmarks.
+    pub fn kernel_name(&self) -> &'static str {
+        self.kernels.name
+    }
+
     #[inline(always)]
     fn pair_weight(&self, l: u32, w: f32) -> f32 {
         match &self.cos_light {
@@ -96,9 +145,15 @@ impl Factors {
         }
     }
 
+    /// The angular row of (l, v), checked: the kernels read rows without bounds checks.
     #[inline(always)]
     fn angular_row(&self, l: u32, v: u32) -> usize {
-        l as usize + self.lights * v as usize
+        let r = l as usize + self.lights * v as usize;
+        assert!(
+            (l as usize) < self.lights && r < self.angular.rows(),
+            "factored BTF: pair ({l}, {v}) out of range"
+        );
+        r
     }
 
     #[inline(always)]
@@ -109,85 +164,44 @@ impl Factors {
     }
 
     /// Σ_pairs Σ_taps w_pair · b_tap · B(pair, tap): the BTF at four source texels (bilinear or
-    /// any taps the caller chose, e.g. through a tile map) for weighted (light, view) pairs.
-    /// Coordinates wrap. Indices must be in range (the interpolators give only such).
+    /// any taps the caller chose, e.g. through a tile map) for weighted (light, view) pairs
+    /// (at most 9 are read). Coordinates wrap. Pair indices must be in range (the interpolators
+    /// give only such); one out of range panics.
     #[inline]
     pub fn eval(&self, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4], b: &[f32; 4]) -> Vec3 {
+        let pairs = &pairs[..pairs.len().min(9)];
         if self.model.is_linear() {
-            self.eval_linear(pairs, texels, b)
+            let (c, wsum) = (self.kernels.linear)(self, pairs, texels, b);
+            self.finish_linear(c, wsum, b)
         } else {
-            self.eval_decoded(pairs, texels, b)
+            (self.kernels.decoded)(self, pairs, texels, b)
         }
     }
 
-    /// Blend first, then one dot product per channel.
-    #[inline]
-    fn eval_linear(
+    /// [`Factors::eval`] through the portable kernels whatever the CPU: the baseline the
+    /// benchmark compares the dispatched kernels with.
+    pub fn eval_portable(
         &self,
         pairs: &[(u32, u32, f32)],
         texels: &[(u32, u32); 4],
         b: &[f32; 4],
     ) -> Vec3 {
-        let (sa, ss) = (self.angular.stride, self.spatial.stride);
-        if sa <= STACK && ss <= STACK {
-            let mut a = [0f32; STACK];
-            let mut s = [0f32; STACK];
-            self.blend_linear(pairs, texels, b, &mut a[..sa], &mut s[..ss])
+        let pairs = &pairs[..pairs.len().min(9)];
+        if self.model.is_linear() {
+            let (c, wsum) = kernel::portable::linear(self, pairs, texels, b);
+            self.finish_linear(c, wsum, b)
         } else {
-            let mut a = vec![0f32; sa];
-            let mut s = vec![0f32; ss];
-            self.blend_linear(pairs, texels, b, &mut a, &mut s)
+            kernel::portable::decoded(self, pairs, texels, b)
         }
     }
 
+    /// RGB of blended linear channels `c`, whose pair weights sum to `wsum`.
     #[inline(always)]
-    fn blend_linear(
-        &self,
-        pairs: &[(u32, u32, f32)],
-        texels: &[(u32, u32); 4],
-        b: &[f32; 4],
-        a: &mut [f32],
-        s: &mut [f32],
-    ) -> Vec3 {
-        let mut wsum = 0.0f32;
-        for &(l, v, w) in pairs {
-            let w = self.pair_weight(l, w);
-            wsum += w;
-            axpy(a, w, self.angular.row(self.angular_row(l, v)));
-        }
-        for (&(x, y), &bw) in texels.iter().zip(b) {
-            axpy(s, bw, self.spatial.row(self.spatial_row(x, y)));
-        }
-        let kp = self.kp;
-        let mut c = [0f32; 3];
-        for (ch, out) in c.iter_mut().enumerate() {
-            let ao = self.angular.offset[ch];
-            let so = self.spatial.offset[ch];
-            *out = dot(&a[ao..ao + kp], &s[so..so + kp]);
-        }
+    fn finish_linear(&self, c: [f32; 3], wsum: f32, b: &[f32; 4]) -> Vec3 {
         let l = self.model.linear(c);
         let o = self.model.offset();
         let wsum = wsum * (b[0] + b[1] + b[2] + b[3]);
         Vec3::new(l[0] + o[0] * wsum, l[1] + o[1] * wsum, l[2] + o[2] * wsum)
-    }
-
-    /// Decode every (pair, tap) product, then blend (non-linear colour models).
-    fn eval_decoded(
-        &self,
-        pairs: &[(u32, u32, f32)],
-        texels: &[(u32, u32); 4],
-        b: &[f32; 4],
-    ) -> Vec3 {
-        let rows = texels.map(|(x, y)| self.spatial_row(x, y));
-        let mut acc = Vec3::ZERO;
-        for &(l, v, w) in pairs {
-            let w = self.pair_weight(l, w);
-            let ar = self.angular_row(l, v);
-            for (&sr, &bw) in rows.iter().zip(b) {
-                acc += (w * bw) * Vec3::from(self.texel_rows(ar, sr));
-            }
-        }
-        acc
     }
 
     /// The decoded value of angular row `ar` at spatial row `sr` (before the cosine).

@@ -1,0 +1,253 @@
+//! AVX2 + FMA kernels, specialised at compile time to the number of 8-float blocks per channel
+//! (`KB`, K ≤ 32) and to how many channels each side stores (`AC`, `SC`: 3, or 1 when shared),
+//! so that the blended rows of a linear model (up to 2 × 12 registers) stay in registers and the
+//! loops unroll; nothing is cleared or stored per call. Handed out by [`select`] only after the
+//! CPU was found to have both features.
+
+use super::super::{Factors, LANES};
+use super::{DecodedFn, Kernels, LinearFn, portable};
+use glam::Vec3;
+use std::arch::x86_64::*;
+
+/// Most 8-float blocks a specialised kernel holds per side (3 channels × K = 32).
+const MAX_BLOCKS: usize = 12;
+
+/// The kernels for `kp` padded components (AVX2 and FMA present).
+pub(super) fn select(kp: usize, angular_shared: bool, spatial_shared: bool) -> Kernels {
+    macro_rules! pick {
+        ($($kb:literal),*) => {
+            match (kp / LANES, angular_shared, spatial_shared) {
+                $(
+                    ($kb, false, false) => Some(entries::<$kb, 3, 3>()),
+                    ($kb, true, false) => Some(entries::<$kb, 1, 3>()),
+                    ($kb, false, true) => Some(entries::<$kb, 3, 1>()),
+                    ($kb, true, true) => Some(entries::<$kb, 1, 1>()),
+                )*
+                _ => None,
+            }
+        };
+    }
+    match pick!(1, 2, 3, 4) {
+        Some((linear, decoded)) => Kernels {
+            linear,
+            decoded,
+            name: "avx2+fma",
+        },
+        None => Kernels {
+            linear: linear_any_entry,
+            decoded: decoded_any_entry,
+            name: "avx2+fma (generic K)",
+        },
+    }
+}
+
+fn entries<const KB: usize, const AC: usize, const SC: usize>() -> (LinearFn, DecodedFn) {
+    (linear_entry::<KB, AC, SC>, decoded_entry::<KB, AC, SC>)
+}
+
+fn linear_entry<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    // SAFETY: `select` hands this out only after detecting AVX2 and FMA.
+    unsafe { linear::<KB, AC, SC>(f, pairs, texels, b) }
+}
+
+fn decoded_entry<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> Vec3 {
+    // SAFETY: as in `linear_entry`.
+    unsafe { decoded::<KB, AC, SC>(f, pairs, texels, b) }
+}
+
+fn linear_any_entry(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    // SAFETY: as in `linear_entry`.
+    unsafe { linear_any(f, pairs, texels, b) }
+}
+
+fn decoded_any_entry(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> Vec3 {
+    // SAFETY: as in `linear_entry`.
+    unsafe { decoded_any(f, pairs, texels, b) }
+}
+
+/// The portable loops, vectorised by the compiler for AVX2 (K > 32).
+#[target_feature(enable = "avx2,fma")]
+fn linear_any(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    portable::linear(f, pairs, texels, b)
+}
+
+/// As [`linear_any`] for logarithmic models.
+#[target_feature(enable = "avx2,fma")]
+fn decoded_any(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> Vec3 {
+    portable::decoded(f, pairs, texels, b)
+}
+
+/// Block index of channel `ch` on a side storing `c` channels of `KB` blocks each.
+#[inline(always)]
+const fn block<const KB: usize>(c: usize, ch: usize) -> usize {
+    if c == 3 { ch * KB } else { 0 }
+}
+
+/// Blend the angular rows by the pair weights and the spatial rows by the tap weights in
+/// registers, then one dot product per channel.
+#[target_feature(enable = "avx2,fma")]
+fn linear<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
+    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
+    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
+    // Every row's address first, and a prefetch of all their lines, so that the (up to 13)
+    // rows' cache misses overlap instead of queueing behind each other's arithmetic.
+    // SAFETY: `spatial_row` wraps into [0, width·height) = the side's rows, and a row holds
+    // `stride` ≥ SC·KB·LANES floats.
+    let srows = texels.map(|(x, y)| unsafe { s_base.add(f.spatial_row(x, y) * ss) });
+    let mut arows = [(a_base, 0f32); 9];
+    let mut wsum = 0.0f32;
+    for (slot, &(l, v, w)) in arows.iter_mut().zip(pairs) {
+        let w = f.pair_weight(l, w);
+        wsum += w;
+        // SAFETY: `angular_row` checks the row is in range; a row holds ≥ AC·KB·LANES floats.
+        *slot = (unsafe { a_base.add(f.angular_row(l, v) * sa) }, w);
+    }
+    let n = pairs.len().min(9);
+    for &p in &srows {
+        prefetch_row(p, SC * KB * LANES);
+    }
+    for &(p, _) in &arows[..n] {
+        prefetch_row(p, AC * KB * LANES);
+    }
+    let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
+    for (&p, &bw) in srows.iter().zip(b) {
+        let w = _mm256_set1_ps(bw);
+        for (j, acc) in acc_s.iter_mut().enumerate().take(SC * KB) {
+            // SAFETY: within the row (above).
+            let v = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
+            *acc = _mm256_fmadd_ps(w, v, *acc);
+        }
+    }
+    let mut acc_a = [_mm256_setzero_ps(); MAX_BLOCKS];
+    for &(p, w) in &arows[..n] {
+        let w = _mm256_set1_ps(w);
+        for (j, acc) in acc_a.iter_mut().enumerate().take(AC * KB) {
+            // SAFETY: within the row (above).
+            let v = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
+            *acc = _mm256_fmadd_ps(w, v, *acc);
+        }
+    }
+    let mut c = [0f32; 3];
+    for (ch, out) in c.iter_mut().enumerate() {
+        let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
+        let mut d = _mm256_mul_ps(acc_a[ai], acc_s[si]);
+        for j in 1..KB {
+            d = _mm256_fmadd_ps(acc_a[ai + j], acc_s[si + j], d);
+        }
+        *out = hsum(d);
+    }
+    (c, wsum)
+}
+
+/// Every (pair, tap) product's channels from one angular row held in registers against the four
+/// spatial rows, decoded and blended (logarithmic models).
+#[target_feature(enable = "avx2,fma")]
+fn decoded<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> Vec3 {
+    const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
+    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
+    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
+    // SAFETY: as in `linear`.
+    let rows = texels.map(|(x, y)| unsafe { s_base.add(f.spatial_row(x, y) * ss) });
+    let mut acc = Vec3::ZERO;
+    for &(l, v, w) in pairs {
+        let w = f.pair_weight(l, w);
+        // SAFETY: as in `linear`.
+        let p = unsafe { a_base.add(f.angular_row(l, v) * sa) };
+        let mut a = [_mm256_setzero_ps(); MAX_BLOCKS];
+        for (j, r) in a.iter_mut().enumerate().take(AC * KB) {
+            // SAFETY: within the row.
+            *r = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
+        }
+        let mut sums = [[0f32; 4]; 3];
+        for (ch, sum) in sums.iter_mut().enumerate() {
+            let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
+            let mut d = [_mm256_setzero_ps(); 4];
+            for (dt, &row) in d.iter_mut().zip(&rows) {
+                for j in 0..KB {
+                    // SAFETY: within the row.
+                    let s = unsafe { _mm256_loadu_ps(row.add((si + j) * LANES)) };
+                    *dt = _mm256_fmadd_ps(a[ai + j], s, *dt);
+                }
+            }
+            *sum = hsum4(d);
+        }
+        for (t, &bw) in b.iter().enumerate() {
+            let c = [sums[0][t], sums[1][t], sums[2][t]];
+            acc += (w * bw) * Vec3::from(f.model.decode(c));
+        }
+    }
+    acc
+}
+
+/// Asks for the cache lines of the `floats` floats at `p` (a hint: nothing is read).
+#[inline(always)]
+fn prefetch_row(p: *const f32, floats: usize) {
+    for line in 0..floats.div_ceil(16) {
+        crate::slice::prefetch_line(p.wrapping_add(16 * line) as usize);
+    }
+}
+
+/// The sum of the 8 lanes.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn hsum(v: __m256) -> f32 {
+    let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+    let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    let s = _mm_add_ss(s, _mm_shuffle_ps::<0b01>(s, s));
+    _mm_cvtss_f32(s)
+}
+
+/// The lane sums of four vectors.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn hsum4(d: [__m256; 4]) -> [f32; 4] {
+    let h = _mm256_hadd_ps(_mm256_hadd_ps(d[0], d[1]), _mm256_hadd_ps(d[2], d[3]));
+    let s = _mm_add_ps(_mm256_castps256_ps128(h), _mm256_extractf128_ps::<1>(h));
+    let mut out = [0f32; 4];
+    // SAFETY: `out` holds the 4 floats stored.
+    unsafe { _mm_storeu_ps(out.as_mut_ptr(), s) };
+    out
+}

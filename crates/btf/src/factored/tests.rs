@@ -1,0 +1,219 @@
+//! The dispatched kernels against a plain scalar decode of random factors: every colour model,
+//! per-channel and shared sides, K from 1 to 40 (specialised and generic kernels), cosine flag
+//! 0 and 1, wrapped texels, 1 to 9 pairs.
+
+use super::*;
+use proptest::prelude::*;
+
+/// A small deterministic generator for the factor values.
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Case {
+    k: [usize; 3],
+    /// 0: both sides per channel (DFMF), 1: angular shared, 2: spatial shared (FMF).
+    sharing: u8,
+    model: i32,
+    cosine_flag: bool,
+    lights: usize,
+    views: usize,
+    width: u32,
+    height: u32,
+    seed: u64,
+}
+
+fn model(code: i32, r: &mut Rng) -> ColorModel {
+    let m = [
+        [r.f(), r.f(), r.f()],
+        [r.f(), r.f(), r.f()],
+        [r.f(), r.f(), r.f()],
+    ];
+    ColorModel::from_code(code, m, [r.f(), r.f(), r.f()]).unwrap()
+}
+
+fn build(c: &Case) -> Factors {
+    let mut r = Rng(c.seed | 1);
+    let k = if c.sharing == 0 { c.k } else { [c.k[0]; 3] };
+    let kp = padded(*k.iter().max().unwrap());
+    let model = model(c.model, &mut r);
+    // Logarithmic models exponentiate the dot products: keep them moderate.
+    let scale = if model.is_linear() { 1.0 } else { 0.3 };
+    let mut fill = |rows: usize, shared: bool| {
+        let mut side = Side::zeros(rows, kp, shared);
+        let (stride, offset) = (side.stride, side.offset);
+        let data = side.data_mut();
+        for row in 0..rows {
+            for ch in 0..if shared { 1 } else { 3 } {
+                for i in 0..k[ch] {
+                    data[row * stride + offset[ch] + i] = scale * r.f();
+                }
+            }
+        }
+        side
+    };
+    let angular = fill(c.lights * c.views, c.sharing == 1);
+    let spatial = fill(c.width as usize * c.height as usize, c.sharing == 2);
+    let cos_light = (!c.cosine_flag).then(|| (0..c.lights).map(|_| r.f().abs()).collect());
+    Factors {
+        k,
+        kp,
+        kernels: Kernels::select(kp, angular.shared, spatial.shared),
+        angular,
+        spatial,
+        model,
+        cos_light,
+        lights: c.lights,
+        width: c.width,
+        height: c.height,
+    }
+}
+
+/// Σ_pairs Σ_taps w · b · decode(Σ_i a_i s_i), straight from the stored values, in f64 sums,
+/// and a bound on the magnitudes involved (for the tolerance).
+fn reference(
+    f: &Factors,
+    pairs: &[(u32, u32, f32)],
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f64; 3], f64) {
+    let (a, s) = (f.angular.data(), f.spatial.data());
+    let mut out = [0f64; 3];
+    let mut mag = 0f64;
+    for &(l, v, w) in pairs {
+        let ar = l as usize + f.lights * v as usize;
+        let w = w as f64 * f.cos_light.as_ref().map_or(1.0, |c| c[l as usize] as f64);
+        for (&(x, y), &bw) in texels.iter().zip(b) {
+            let sr = (x % f.width) as usize + f.width as usize * (y % f.height) as usize;
+            let mut c = [0f32; 3];
+            let mut abs = 0f64;
+            for (ch, out) in c.iter_mut().enumerate() {
+                let (ao, so) = (f.angular.offset[ch], f.spatial.offset[ch]);
+                let mut d = 0f64;
+                for i in 0..f.k[ch] {
+                    let p = a[ar * f.angular.stride + ao + i] as f64
+                        * s[sr * f.spatial.stride + so + i] as f64;
+                    d += p;
+                    abs += p.abs();
+                }
+                *out = d as f32;
+            }
+            let dec = f.model.decode(c);
+            let (off, lin) = (f.model.offset(), f.model.is_linear());
+            let size = if lin {
+                // |L·c + o| ≤ 3·max|L| Σ|c| + |o|; the matrices' entries are below 2.1.
+                6.5 * abs + off.iter().map(|o| o.abs() as f64).sum::<f64>()
+            } else {
+                // exp(d + δ) ≈ exp(d)(1 + δ), δ ≲ ε Σ|a s|.
+                (dec.iter().map(|d| d.abs() as f64).sum::<f64>() + 1e-3) * (1.0 + abs)
+            };
+            mag += (w * bw as f64).abs() * size;
+            for ch in 0..3 {
+                out[ch] += w * bw as f64 * dec[ch] as f64;
+            }
+        }
+    }
+    (out, mag)
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    (
+        (1usize..=40, 1usize..=40, 1usize..=40, 0u8..3),
+        prop::sample::select(vec![0, 1, 3, 4, 9, 10, 11, 12]),
+        any::<bool>(),
+        (1usize..6, 1usize..6, 1u32..6, 1u32..6),
+        any::<u64>(),
+    )
+        .prop_map(
+            |((k0, k1, k2, sharing), model, cosine_flag, (lights, views, width, height), seed)| {
+                Case {
+                    k: [k0, k1, k2],
+                    sharing,
+                    model,
+                    cosine_flag,
+                    lights,
+                    views,
+                    width,
+                    height,
+                    seed,
+                }
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    #[test]
+    fn kernels_equal_a_scalar_decode(
+        c in case(),
+        picks in prop::collection::vec((0u32..100, 0u32..100, 0f32..1.0), 1..=9),
+        taps in prop::array::uniform4((0u32..20, 0u32..20, 0f32..1.0)),
+    ) {
+        let f = build(&c);
+        let pairs: Vec<_> = picks
+            .iter()
+            .map(|&(l, v, w)| (l % c.lights as u32, v % c.views as u32, w))
+            .collect();
+        let texels = taps.map(|(x, y, _)| (x, y));
+        let b = taps.map(|(_, _, w)| w);
+        let (want, mag) = reference(&f, &pairs, &texels, &b);
+        let tol = 1e-5 * mag + 1e-30;
+        for (name, got) in [
+            (f.kernel_name(), f.eval(&pairs, &texels, &b)),
+            ("portable", f.eval_portable(&pairs, &texels, &b)),
+        ] {
+            for ch in 0..3 {
+                let err = (got[ch] as f64 - want[ch]).abs();
+                prop_assert!(
+                    err <= tol,
+                    "{name}: channel {ch}: {} vs {} (tolerance {tol:e}) for {c:?}",
+                    got[ch],
+                    want[ch]
+                );
+            }
+        }
+    }
+}
+
+/// The fast kernels are the ones in use on a CPU that has them, for every specialised size and
+/// sharing, and the generic one beyond K = 32.
+#[test]
+fn avx2_kernels_chosen_where_available() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        for kp in [8, 16, 24, 32] {
+            for (a, s) in [(false, false), (true, false), (false, true)] {
+                assert_eq!(Kernels::select(kp, a, s).name, "avx2+fma", "kp {kp}");
+            }
+        }
+        assert_eq!(
+            Kernels::select(40, false, false).name,
+            "avx2+fma (generic K)"
+        );
+        return;
+    }
+    assert_eq!(Kernels::select(16, false, false).name, "portable");
+}
+
+/// Rows start on cache lines, whatever K.
+#[test]
+fn rows_are_line_aligned() {
+    for kp in [8, 16, 24, 32, 40] {
+        for shared in [false, true] {
+            let side = Side::zeros(5, kp, shared);
+            assert_eq!(side.stride % LINE, 0);
+            assert!(side.stride >= if shared { kp } else { 3 * kp });
+            for r in 0..5 {
+                assert_eq!(side.row(r).as_ptr() as usize % 64, 0);
+            }
+        }
+    }
+}
