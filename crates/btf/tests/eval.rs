@@ -17,13 +17,22 @@ fn opts() -> BtfOptions {
     }
 }
 
-/// One small fabric dataset shared by the tests of this binary.
+/// One small fabric dataset shared by the tests of this binary. A static is never dropped, so a
+/// scratch folder in the system's temporary folder would outlive every run: this one lives in
+/// Cargo's scratch folder for this target and is made anew by each run.
 fn shared() -> &'static (Scratch, Btf) {
     static D: OnceLock<(Scratch, Btf)> = OnceLock::new();
     D.get_or_init(|| {
-        let d = small_dataset("eval", FileKind::Png, true);
-        let b = Btf::open(&d.0, opts()).unwrap();
-        (d, b)
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("eval-fabric-16-png");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        measure(
+            &dir,
+            &small_opts(ProceduralMaterial::Fabric, 16, FileKind::Png),
+        )
+        .unwrap();
+        let b = Btf::open(&dir, opts()).unwrap();
+        (Scratch(dir), b)
     })
 }
 
