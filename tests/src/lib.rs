@@ -5,45 +5,32 @@
 //! and so that malformed variants (NaN positions, indices out of range, …) are one field away.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::{Value, json};
 
 /// A fresh, empty folder under the system temp dir, unique per call; removed on drop.
 pub struct Scratch {
-    path: PathBuf,
+    dir: tempfile::TempDir,
 }
 
 impl Scratch {
     /// Makes a new folder whose name contains `tag` (for reading test failures).
     pub fn new(tag: &str) -> Scratch {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!(
-            "btf-trace-test-{}-{}-{}",
-            std::process::id(),
-            n,
-            tag
-        ));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).expect("create scratch folder");
-        Scratch { path }
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("btf-trace-test-{tag}-"))
+            .tempdir()
+            .expect("create scratch folder");
+        Scratch { dir }
     }
 
     /// The folder.
     pub fn path(&self) -> &Path {
-        &self.path
+        self.dir.path()
     }
 
     /// A path inside the folder.
     pub fn join(&self, name: &str) -> PathBuf {
-        self.path.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.path);
+        self.dir.path().join(name)
     }
 }
 

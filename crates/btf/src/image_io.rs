@@ -3,6 +3,7 @@
 use crate::BtfError;
 use crate::slice::{Encoding, SampleKind, Slice, SliceData};
 use image::ImageDecoder;
+use std::io::Write;
 use std::path::Path;
 
 /// The file formats a slice can be stored in.
@@ -294,13 +295,10 @@ pub fn write(
     kind: FileKind,
     enc: Encoding,
 ) -> Result<u64, BtfError> {
-    let tmp = p.with_extension(format!(
-        "tmp.{}",
-        p.extension().and_then(|e| e.to_str()).unwrap_or("img")
-    ));
+    let mut tmp = fileio::AtomicFile::new(p).map_err(|e| BtfError::io(p, &e))?;
     match kind {
         FileKind::Exr => {
-            exr::prelude::write_rgb_file(&tmp, w as usize, h as usize, |x, y| {
+            exr::prelude::write_rgb_file(tmp.path(), w as usize, h as usize, |x, y| {
                 let i = (y * w as usize + x) * 3;
                 (rgb[i], rgb[i + 1], rgb[i + 2])
             })
@@ -313,18 +311,19 @@ pub fn write(
                 .collect();
             let img = image::RgbImage::from_raw(w, h, bytes)
                 .ok_or_else(|| decode_err(p, "buffer size"))?;
-            let f = std::fs::File::create(&tmp).map_err(|e| BtfError::io(&tmp, &e))?;
-            let mut out = std::io::BufWriter::new(f);
+            let mut out = std::io::BufWriter::new(tmp.file());
             let r = if kind == FileKind::Jpeg {
                 image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 95).encode_image(&img)
             } else {
                 img.write_to(&mut out, image::ImageFormat::Png)
             };
             r.map_err(|e| decode_err(p, e))?;
-            drop(out);
+            out.flush().map_err(|e| BtfError::io(p, &e))?;
         }
     }
-    std::fs::rename(&tmp, p).map_err(|e| BtfError::io(p, &e))?;
+    // A dataset is thousands of slices, completed by its manifest: one flush per slice would cost
+    // more than the encoding.
+    tmp.commit_unsynced().map_err(|e| BtfError::io(p, &e))?;
     Ok(std::fs::metadata(p).map(|m| m.len()).unwrap_or(0))
 }
 

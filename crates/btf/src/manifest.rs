@@ -148,15 +148,13 @@ impl Manifest {
         Ok(m)
     }
 
-    /// Writes the manifest atomically (temporary file + rename).
+    /// Writes the manifest atomically and durably ([`fileio::AtomicFile`]).
     pub fn save(&self, path: &Path) -> Result<(), BtfError> {
         let text = serde_json::to_string_pretty(self).map_err(|e| BtfError::Manifest {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text).map_err(|e| BtfError::io(&tmp, &e))?;
-        std::fs::rename(&tmp, path).map_err(|e| BtfError::io(path, &e))
+        fileio::write_atomic(path, text.as_bytes()).map_err(|e| BtfError::io(path, &e))
     }
 }
 

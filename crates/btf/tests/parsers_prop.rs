@@ -275,9 +275,8 @@ proptest! {
 
 #[test]
 fn save_then_load_round_trips() {
-    let dir = std::env::temp_dir().join(format!("btf-parsers-prop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("btf.json");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("btf.json");
     let m = Manifest {
         format_version: FORMAT_VERSION,
         width: 3,
@@ -298,6 +297,7 @@ fn save_then_load_round_trips() {
     };
     m.save(&path).unwrap();
     let back = Manifest::load(&path);
-    std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back.unwrap(), m);
+    // The write left no temporary beside the manifest.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }

@@ -345,7 +345,8 @@ fn formats_we_do_not_read_are_named() {
 /// `Btf::open`; a `.btf.json` sidecar sets the azimuth convention.
 #[test]
 fn files_open_through_the_dataset_interface_with_a_sidecar() {
-    let dir = tempfile_dir();
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path();
     let path = dir.join("m.btf");
     let s = Spec::default();
     std::fs::write(&path, build(&s).bytes).unwrap();
@@ -364,17 +365,6 @@ fn files_open_through_the_dataset_interface_with_a_sidecar() {
     std::fs::write(dir.join("m.btf.json"), r#"{"azimuth": 3}"#).unwrap();
     let e = btf::open(&path).err().unwrap().to_string();
     assert!(e.contains("m.btf.json") && e.contains("azimuth"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-fn tempfile_dir() -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "btf-ubo2014-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 proptest! {

@@ -172,7 +172,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         // A second handler cannot be installed (tests call run twice in one process): ignore that.
         let _ = ctrlc::set_handler(move || {
             if c.swap(true, Ordering::SeqCst) {
-                tracer::image_io::remove_temporaries();
+                fileio::remove_temporaries();
                 std::process::exit(130);
             }
         });

@@ -9,8 +9,15 @@
 //!   `/proc` file that claims 0 bytes) still cannot exceed it. [`read_prefix`] reads exactly the
 //!   bytes a format declares (a glTF buffer's `byteLength`) from a file that may be larger.
 //! - Errors name the file, what it was read as, and the fix.
+//!
+//! Outputs go the other way through [`AtomicFile`] ([`atomic`]): a temporary in the destination's
+//! folder, renamed over it once complete, removed on failure and on Ctrl-C.
 
 #![warn(missing_docs)]
+
+pub mod atomic;
+
+pub use atomic::{AtomicFile, remove_temporaries, write_atomic};
 
 use std::fs::File;
 use std::io::Read;

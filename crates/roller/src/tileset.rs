@@ -284,28 +284,16 @@ impl TileSet {
             report: self.report.clone(),
         };
         let header = serde_json::to_vec(&header).map_err(|e| io(std::io::Error::other(e)))?;
-        let file_name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "tiles".into());
-        // Unique per process and call, so concurrent saves never share a temporary.
-        static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let tmp = path.with_file_name(format!(".{file_name}.{}.{n}.tmp", std::process::id()));
         let write = || -> std::io::Result<()> {
-            let mut f = std::fs::File::create(&tmp)?;
+            let mut f = fileio::AtomicFile::new(path)?;
             f.write_all(MAGIC)?;
             f.write_all(&FORMAT_VERSION.to_le_bytes())?;
             f.write_all(&(header.len() as u64).to_le_bytes())?;
             f.write_all(&header)?;
             f.write_all(&body)?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, path)
+            f.commit()
         };
-        write().map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        write().map_err(io)
     }
 
     /// Reads a set written by [`TileSet::save`] (at most [`MAX_TILESET_BYTES`]); fails unless its fingerprint is

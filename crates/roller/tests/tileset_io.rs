@@ -2,16 +2,14 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use roller::{AnalysisParams, FeatureImage, RollerError, TileSet, analyze, fingerprint};
 
-/// A fresh scratch folder under the target dir (no extra dependency needed).
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("roller-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh scratch folder, removed on drop.
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("roller-test-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn small_set(seed: u64) -> TileSet {
@@ -28,14 +26,15 @@ fn small_set(seed: u64) -> TileSet {
 
 #[test]
 fn save_then_load_round_trips_and_writes_atomically() {
-    let dir = scratch("roundtrip");
+    let scratch = scratch("roundtrip");
+    let dir = scratch.path();
     let path = dir.join("tiles.roller");
     let mut set = small_set(3);
     let fp = fingerprint("dataset A", &AnalysisParams::default());
     set.set_fingerprint(fp);
     set.save(&path).unwrap();
     // Only the final file remains: the temporary was renamed, not left behind.
-    let names: Vec<_> = std::fs::read_dir(&dir)
+    let names: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
@@ -48,12 +47,12 @@ fn save_then_load_round_trips_and_writes_atomically() {
     // Saving again over the file works (rename replaces it).
     set.save(&path).unwrap();
     assert_eq!(TileSet::load(&path, fp).unwrap(), set);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn load_rejects_other_fingerprints_and_corrupt_files() {
-    let dir = scratch("reject");
+    let scratch = scratch("reject");
+    let dir = scratch.path();
     let path = dir.join("tiles.roller");
     let mut set = small_set(3);
     set.set_fingerprint(42);
@@ -97,7 +96,6 @@ fn load_rejects_other_fingerprints_and_corrupt_files() {
         }
         other => panic!("expected an I/O error naming the file, got {other:?}"),
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

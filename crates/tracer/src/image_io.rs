@@ -1,13 +1,14 @@
 //! Reading and writing images: EXR (linear float RGB, exr crate) and PNG (8-bit sRGB, image
-//! crate). Output goes to a temporary file in the destination folder and is then renamed over
-//! the destination, so a crash never leaves a half-written image.
+//! crate). Output goes through [`fileio::AtomicFile`]: a temporary file in the destination folder,
+//! renamed over the destination once complete, so a crash or Ctrl-C never leaves a half-written
+//! image.
 
 use crate::error::{Result, TracerError};
 use crate::film::Film;
 use crate::part::PartInfo;
 use crate::texture::linear_to_srgb;
 use glam::Vec3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Output formats, chosen by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,39 +33,12 @@ impl OutputFormat {
     }
 }
 
-/// Temporary files being written now, so that a process that must exit at once (a second
-/// Ctrl-C) can remove them instead of leaving hidden files behind.
-static TEMPORARIES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-/// Removes every temporary image file this process is writing (for signal handlers that exit
-/// immediately: the destination files stay as they were).
-pub fn remove_temporaries() {
-    let list = match TEMPORARIES.lock() {
-        Ok(l) => l.clone(),
-        Err(poisoned) => poisoned.into_inner().clone(),
-    };
-    for p in list {
-        let _ = std::fs::remove_file(p);
-    }
-}
-
-fn track(tmp: &Path, on: bool) {
-    let mut list = match TEMPORARIES.lock() {
-        Ok(l) => l,
-        Err(poisoned) => poisoned.into_inner(),
-    };
-    list.retain(|p| p != tmp);
-    if on {
-        list.push(tmp.to_path_buf());
-    }
-}
-
 /// Checks before rendering that `path` can be written the way [`write_image`] will write it:
 /// the format is known, and a temporary file of the name it will use can be created (and is
 /// removed again) in the destination folder, which catches a name too long for the file
 /// system, a missing or read-only folder.
 pub fn check_writable(path: &Path) -> Result<()> {
-    let format = OutputFormat::from_path(path)?;
+    OutputFormat::from_path(path)?;
     if let Some(kind) = fileio::not_regular_kind(path) {
         return Err(TracerError::Output {
             path: path.to_path_buf(),
@@ -73,27 +47,16 @@ pub fn check_writable(path: &Path) -> Result<()> {
             ),
         });
     }
-    let tmp = temp_path(
-        path,
-        if format == OutputFormat::Exr {
-            "exr"
-        } else {
-            "png"
-        },
-    );
     let too_long = path.file_name().is_some_and(|n| n.len() > 255);
-    match std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-    {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&tmp);
-            Ok(())
-        }
+    // A temporary like the one the write will use, created and removed again.
+    match fileio::AtomicFile::new(path) {
+        Ok(_) => Ok(()),
         Err(e) => Err(TracerError::Output {
             path: path.to_path_buf(),
-            message: if too_long || e.raw_os_error() == Some(36) {
+            message: if too_long
+                || e.kind() == std::io::ErrorKind::InvalidFilename
+                || e.raw_os_error() == Some(36)
+            {
                 "the file name is too long for the file system (at most 255 bytes, and btf-trace \
                  writes through a temporary name about 20 bytes longer): choose a shorter -o name"
                     .into()
@@ -103,19 +66,6 @@ pub fn check_writable(path: &Path) -> Result<()> {
                 )
             },
         }),
-    }
-}
-
-/// A temporary path next to `path` (same folder, so the rename is atomic on one file system).
-fn temp_path(path: &Path, tag: &str) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "image".into());
-    let tmp = format!(".{name}.{}.{tag}.tmp", std::process::id());
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
-        _ => PathBuf::from(tmp),
     }
 }
 
@@ -140,29 +90,17 @@ pub fn write_image_part(film: &Film, path: &Path, info: Option<&PartInfo>) -> Re
         });
     }
     let format = OutputFormat::from_path(path)?;
-    let tmp = temp_path(
-        path,
-        if format == OutputFormat::Exr {
-            "exr"
-        } else {
-            "png"
-        },
-    );
-    track(&tmp, true);
-    let result = match format {
-        OutputFormat::Exr => write_exr_to(film, &tmp, info),
-        OutputFormat::Png => write_png_to(film, &tmp),
+    let io_err = |e: std::io::Error| TracerError::Io {
+        path: path.to_path_buf(),
+        source: e,
     };
-    let result = result.and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|e| TracerError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        })
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    track(&tmp, false);
+    let tmp = fileio::AtomicFile::new(path).map_err(io_err)?;
+    let result = match format {
+        OutputFormat::Exr => write_exr_to(film, tmp.path(), info),
+        OutputFormat::Png => write_png_to(film, tmp.path()),
+    };
+    // Dropped on an error, the temporary is removed.
+    let result = result.and_then(|()| tmp.commit().map_err(io_err));
     result.map_err(|e| match e {
         TracerError::Output { message, .. } => TracerError::Output {
             path: path.to_path_buf(),

@@ -189,29 +189,24 @@ impl DfmfFile {
         Ok(())
     }
 
-    /// Writes the file atomically: a temporary file next to `path`, flushed to disk, then renamed.
+    /// Writes the file atomically and durably ([`fileio::AtomicFile`]).
     pub fn save(&self, path: &Path) -> Result<(), BtfError> {
         self.validate()?;
-        let name = path
-            .file_name()
-            .ok_or_else(|| BtfError::Options(format!("{}: not a file name", path.display())))?;
-        let tmp = path.with_file_name(format!(
-            ".{}.tmp-{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
+        if path.file_name().is_none() {
+            return Err(BtfError::Options(format!(
+                "{}: not a file name",
+                path.display()
+            )));
+        }
         let write = || -> Result<(), std::io::Error> {
-            let f = std::fs::File::create(&tmp)?;
-            let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+            let mut f = fileio::AtomicFile::new(path)?;
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, f.file());
             self.write_to(&mut w)?;
-            let f = w.into_inner().map_err(|e| e.into_error())?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, path)
+            w.flush()?;
+            drop(w);
+            f.commit()
         };
-        write().map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            BtfError::io(path, &e)
-        })
+        write().map_err(|e| BtfError::io(path, &e))
     }
 
     /// Signature, meta data, sampling, size, rotations and the DFMF colour block.

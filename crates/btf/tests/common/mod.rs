@@ -3,28 +3,18 @@
 
 use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial, measure};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// A fresh scratch folder, removed on drop.
-pub struct Scratch(pub PathBuf);
+/// A fresh scratch folder (its path, and the folder itself, removed on drop).
+pub struct Scratch(pub PathBuf, tempfile::TempDir);
 
 impl Scratch {
+    /// A new folder whose name contains `tag` (for reading test failures).
     pub fn new(tag: &str) -> Scratch {
-        static N: AtomicUsize = AtomicUsize::new(0);
-        let p = std::env::temp_dir().join(format!(
-            "btf-test-{tag}-{}-{}",
-            std::process::id(),
-            N.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Scratch(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("btf-test-{tag}-"))
+            .tempdir()
+            .unwrap();
+        Scratch(dir.path().to_path_buf(), dir)
     }
 }
 
