@@ -474,4 +474,28 @@ impl Btf {
         };
         Ok(self.table.get_or_init(|| t))
     }
+
+    /// The mean linear RGB of each slice, looked up by (light, view): the
+    /// [`Btf::mean_reflectance_table`] without its layout.
+    pub fn slice_means(&self) -> Result<SliceMeans<'_>, BtfError> {
+        Ok(SliceMeans {
+            table: self.mean_reflectance_table()?,
+            views: self.source.views().len(),
+        })
+    }
+}
+
+/// Per-slice mean linear RGB of a dataset ([`Btf::slice_means`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SliceMeans<'a> {
+    table: &'a [Vec3],
+    views: usize,
+}
+
+impl SliceMeans<'_> {
+    /// The mean of slice (`light`, `view`), both indices into the dataset's direction sets.
+    #[inline]
+    pub fn get(&self, light: u32, view: u32) -> Vec3 {
+        self.table[light as usize * self.views + view as usize]
+    }
 }

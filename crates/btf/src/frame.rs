@@ -22,30 +22,42 @@ pub struct Frame {
 const DEGENERATE: f32 = 1e-20;
 
 impl Frame {
-    /// The frame of a triangle from its position derivatives ∂P/∂u, ∂P/∂v and the shading normal `n`.
+    /// The frame with shading normal `n` (unit length, used as it is), t_u along `tangent` made
+    /// orthogonal to `n`, and t_v = ±(n × t_u) on the side of `side`: orthonormal by construction,
+    /// mirrored when `side` says so. `None` when `tangent` is zero, not finite or parallel to `n`.
     ///
-    /// t_u is ∂P/∂u projected into the tangent plane of `n`; t_v is ∂P/∂v made orthogonal to n and t_u,
-    /// keeping its sign. Returns `None` when the UV map is degenerate (zero-area in UV space, or
-    /// derivatives parallel to n or to each other).
+    /// This is the renderer's frame at every hit: `tangent` is the interpolated TANGENT (with `side`
+    /// from its w) or ∂P/∂u (with `side` = ∂P/∂v).
+    pub fn from_tangents(n: Vec3, tangent: Vec3, side: Vec3) -> Option<Frame> {
+        let t_u = (tangent - n * n.dot(tangent)).try_normalize()?;
+        let t_v = n.cross(t_u);
+        let t_v = if t_v.dot(side) < 0.0 { -t_v } else { t_v };
+        Some(Frame { t_u, t_v, n })
+    }
+
+    /// Some right-handed frame around the unit normal `n` (used as it is), for surfaces without
+    /// usable UVs (Duff et al. 2017, "Building an Orthonormal Basis, Revisited", branch-free).
+    pub fn from_normal(n: Vec3) -> Frame {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let t_u = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let t_v = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { t_u, t_v, n }
+    }
+
+    /// The frame of a triangle from its position derivatives ∂P/∂u, ∂P/∂v and the shading normal `n`
+    /// (normalised here): [`Frame::from_tangents`] with t_u along ∂P/∂u and t_v on the side of ∂P/∂v.
+    /// Returns `None` when the UV map is degenerate (zero-area in UV space, or derivatives parallel
+    /// to n or to each other).
     pub fn from_uv_derivatives(dpdu: Vec3, dpdv: Vec3, n: Vec3) -> Option<Frame> {
         let n = n.try_normalize()?;
-        let tu = dpdu - n * n.dot(dpdu);
-        if tu.length_squared().is_nan() || tu.length_squared() <= DEGENERATE {
-            return None;
-        }
-        let t_u = tu.normalize();
-        let mut tv = dpdv - n * n.dot(dpdv);
-        tv -= t_u * t_u.dot(tv);
-        // Relative test: a t_v much shorter than ∂P/∂v means ∂P/∂v is (nearly) parallel to t_u or n,
-        // where rounding would leave the frame visibly non-orthogonal.
+        let f = Frame::from_tangents(n, dpdu, dpdv)?;
+        // What ∂P/∂v has outside the (t_u, n) plane: much shorter than ∂P/∂v means ∂P/∂v is (nearly)
+        // parallel to t_u or n, and its side of the plane is rounding noise.
+        let off_plane = (dpdv - n * n.dot(dpdv) - f.t_u * f.t_u.dot(dpdv)).length_squared();
         let floor = DEGENERATE.max(1e-6 * dpdv.length_squared());
-        if tv.length_squared().is_nan() || tv.length_squared() <= floor {
-            return None;
-        }
-        // A second Gram–Schmidt pass removes what rounding left of the t_u and n components.
-        let tv = tv.normalize();
-        let tv = (tv - n * n.dot(tv) - t_u * t_u.dot(tv)).normalize();
-        Some(Frame { t_u, t_v: tv, n })
+        (off_plane > floor).then_some(f)
     }
 
     /// The frame from a glTF `TANGENT` attribute (xyz = tangent along +u, w = bitangent sign).
@@ -55,25 +67,13 @@ impl Frame {
     pub fn from_tangent(n: Vec3, tangent: Vec4) -> Frame {
         let n = n.try_normalize().unwrap_or(Vec3::Z);
         let t = tangent.truncate();
-        let tu = t - n * n.dot(t);
-        match tu.try_normalize() {
-            Some(t_u) => {
-                let w = if tangent.w < 0.0 { -1.0 } else { 1.0 };
-                Frame {
-                    t_u,
-                    t_v: -(n.cross(t_u)) * w,
-                    n,
-                }
-            }
-            None => Frame::arbitrary(n),
-        }
+        let w = if tangent.w < 0.0 { -1.0 } else { 1.0 };
+        Frame::from_tangents(n, t, -(n.cross(t)) * w).unwrap_or_else(|| Frame::arbitrary(n))
     }
 
-    /// Some right-handed orthonormal frame around `n` (for degenerate UVs).
+    /// Some right-handed orthonormal frame around `n` (normalised here; +z when it is zero).
     pub fn arbitrary(n: Vec3) -> Frame {
-        let n = n.try_normalize().unwrap_or(Vec3::Z);
-        let (t_u, t_v) = n.any_orthonormal_pair();
-        Frame { t_u, t_v, n }
+        Frame::from_normal(n.try_normalize().unwrap_or(Vec3::Z))
     }
 
     /// World direction → local coordinates s = (ω·t_u, ω·t_v, ω·n).
@@ -205,6 +205,35 @@ mod tests {
             let w = -s;
             let g = Frame::from_tangent(n, du.extend(w));
             prop_assert!((f.t_v - g.t_v).length() < 1e-5 && (f.t_u - g.t_u).length() < 1e-5);
+        }
+
+        #[test]
+        fn from_normal_is_orthonormal_and_right_handed(x in -1.0f32..1.0, y in -1.0f32..1.0, z in -1.0f32..1.0) {
+            if let Some(n) = Vec3::new(x, y, z).try_normalize() {
+                let f = Frame::from_normal(n);
+                prop_assert!((f.t_u.length() - 1.0).abs() < 1e-4);
+                prop_assert!((f.t_v.length() - 1.0).abs() < 1e-4);
+                prop_assert!(f.t_u.dot(f.t_v).abs() < 1e-4);
+                prop_assert!(f.t_u.dot(f.n).abs() < 1e-4);
+                prop_assert!(f.t_v.dot(f.n).abs() < 1e-4);
+                prop_assert!(!f.is_mirrored());
+                let w = Vec3::new(0.3, -0.5, 0.8);
+                prop_assert!((f.to_world(f.to_local(w)) - w).length() < 1e-4);
+            }
+        }
+
+        #[test]
+        fn from_tangents_keeps_the_side_of_the_hint(
+            x in -1.0f32..1.0, y in -1.0f32..1.0, z in -1.0f32..1.0, flip in any::<bool>()
+        ) {
+            if let Some(n) = Vec3::new(x, y, z).try_normalize() {
+                let f0 = Frame::from_normal(n);
+                let side = if flip { -f0.t_v } else { f0.t_v };
+                let f = Frame::from_tangents(n, f0.t_u + n * 0.3, side).unwrap();
+                prop_assert!(f.t_v.dot(side) > 0.99);
+                prop_assert!((f.t_u - f0.t_u).length() < 1e-3);
+                prop_assert_eq!(f.is_mirrored(), flip);
+            }
         }
     }
 

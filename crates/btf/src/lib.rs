@@ -44,7 +44,7 @@ pub use convention::AzimuthConvention;
 pub use dataset::{SliceSource, Ubo2003Folder, open};
 pub use directions::{DirectionInterpolator, DirectionSet, Interpolation, Weights3, combine};
 pub use error::BtfError;
-pub use evaluator::{Btf, BtfOptions, SliceSet};
+pub use evaluator::{Btf, BtfOptions, SliceMeans, SliceSet};
 pub use factored::Factors;
 pub use frame::{Frame, Spherical};
 pub use gonio::{DirectionSpec, GonioOptions, GonioReport, ProceduralMaterial, measure};

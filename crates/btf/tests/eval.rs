@@ -177,6 +177,25 @@ fn means_smooth_slice_and_table() {
         assert!((*a - *b).length() < 1e-5);
     }
     assert!((c.mean_color().unwrap() - hinted).length() < 1e-5);
+    // Looked up by (light, view), each mean is its decoded slice's.
+    let means = c.slice_means().unwrap();
+    let (nl, nv) = (
+        c.source().lights().len() as u32,
+        c.source().views().len() as u32,
+    );
+    for (l, v) in [
+        (0, 0),
+        (nl - 1, 0),
+        (0, nv - 1),
+        (nl / 2, nv / 3),
+        (nl - 1, nv - 1),
+    ] {
+        let decoded = c.source().decode(l, v).unwrap().mean();
+        assert!(
+            (means.get(l, v) - decoded).length() < 1e-5,
+            "slice ({l}, {v})"
+        );
+    }
 }
 
 #[test]

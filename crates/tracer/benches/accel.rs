@@ -19,11 +19,11 @@
 //!
 //! Run: `cargo bench -p tracer --bench accel` (`-- --test` for a quick smoke run).
 
+use btf::Frame;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use std::hint::black_box;
 use tracer::accel::Accel;
-use tracer::frame::Frame;
 use tracer::sampler::Sampler;
 use tracer::sampling::{cosine_hemisphere, uniform_sphere};
 

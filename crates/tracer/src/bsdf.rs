@@ -9,10 +9,10 @@
 //! solid-angle pdf; the path throughput is multiplied by `f / pdf`.
 
 use crate::btf_material::BtfBsdf;
-use crate::frame::Frame;
 use crate::microfacet::{Ggx, reflect};
 use crate::sampler::PixelSampler;
 use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use btf::Frame;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 

@@ -1,6 +1,6 @@
 //! The surface interaction: everything known about a ray's hit point that materials need.
 
-use crate::frame::Frame;
+use btf::Frame;
 use glam::{Vec2, Vec3};
 
 /// A ray–surface hit, resolved into shading quantities (world space).

@@ -15,7 +15,7 @@
 //! 2. `integrator.rs` ([`integrator::Integrator::li`]) traces it: `accel.rs` finds the closest
 //!    triangle, and [`scene::Scene::interaction`] (`scene.rs`) turns the hit into a
 //!    [`interaction::SurfaceInteraction`] (`interaction.rs`): position, normals, UV, and the
-//!    **texture frame** (`frame.rs`: tangent along +u, bitangent along +v, shading normal;
+//!    **texture frame** ([`btf::Frame`], `crates/btf/src/frame.rs`: tangent along +u, bitangent along +v, shading normal;
 //!    DESIGN.md §2) in which BTF angles are measured.
 //! 3. The hit's material (`material.rs`, [`material::Material::bsdf`]) becomes a
 //!    [`bsdf::Bsdf`] (`bsdf.rs`): the glTF metallic-roughness BRDF (GGX from `microfacet.rs`),
@@ -65,7 +65,6 @@ pub mod distribution;
 pub mod env;
 pub mod error;
 pub mod film;
-pub mod frame;
 pub mod image_io;
 pub mod integrator;
 pub mod interaction;

@@ -6,9 +6,9 @@
 
 use crate::bsdf::{Bsdf, BsdfModel, GltfBrdf, Lambert, VertexContext};
 use crate::btf_material::BtfMaterial;
-use crate::frame::Frame;
 use crate::interaction::SurfaceInteraction;
 use crate::texture::{Image, TextureRef};
+use btf::Frame;
 use glam::{Vec3, Vec4};
 use std::sync::Arc;
 
@@ -210,10 +210,10 @@ fn perturb_frame(si: &SurfaceInteraction, texel: Vec3, scale: f32) -> Frame {
     let f = si.frame;
     let c = texel * 2.0 - Vec3::ONE;
     let local = Vec3::new(c.x * scale, c.y * scale, c.z);
-    let n = (f.t * local.x - f.b * local.y + f.n * local.z)
+    let n = (f.t_u * local.x - f.t_v * local.y + f.n * local.z)
         .try_normalize()
         .unwrap_or(f.n);
     // Keep the perturbed normal on the viewer's side of the surface.
     let n = if n.dot(si.ng) <= 0.0 { f.n } else { n };
-    Frame::from_tangents(n, f.t, f.b).unwrap_or_else(|| Frame::from_normal(n))
+    Frame::from_tangents(n, f.t_u, f.t_v).unwrap_or_else(|| Frame::from_normal(n))
 }

@@ -3,11 +3,11 @@
 //! glTF; [`SceneBuilder`] lets code (tests, benchmarks) build one directly.
 
 use crate::camera::CameraDesc;
-use crate::frame::Frame;
 use crate::interaction::SurfaceInteraction;
 use crate::light::PunctualLight;
 use crate::material::MaterialSlot;
 use crate::texture::Image;
+use btf::Frame;
 use glam::{Vec2, Vec3, Vec4};
 use std::path::PathBuf;
 

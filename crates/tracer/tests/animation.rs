@@ -458,7 +458,11 @@ fn a_rigid_motion_leaves_texture_space_angles_unchanged() {
                 let (l0, l1) = (a.frame.to_local(w0), b.frame.to_local(w1));
                 assert!(close(l0, l1, 2e-5), "tangents {tangents}: {l0} vs {l1}");
             }
-            assert!(close(motion.transform_vector3(a.frame.t), b.frame.t, 2e-5));
+            assert!(close(
+                motion.transform_vector3(a.frame.t_u),
+                b.frame.t_u,
+                2e-5
+            ));
         }
     }
 }

@@ -59,7 +59,7 @@ impl BtfMaterial {
             _ => None,
         };
         let sampler = match mode {
-            BtfMode::Full => Some(BtfSampler::new(&btf, btf.mean_reflectance_table()?)),
+            BtfMode::Full => Some(BtfSampler::new(&btf, btf.slice_means()?)),
             _ => None,
         };
         Ok(BtfMaterial {
@@ -190,13 +190,12 @@ impl BtfMaterial {
         let (pairs, n) = btf::combine(&lights, views);
         if bounced && self.indirect == BtfIndirect::Mean {
             // Computed when the material was made (Full mode), so this only reads it.
-            let Ok(means) = self.btf.mean_reflectance_table() else {
+            let Ok(means) = self.btf.slice_means() else {
                 return Vec3::ZERO;
             };
-            let nv = self.btf.source().views().len();
             return pairs[..n]
                 .iter()
-                .map(|&(l, v, w)| w * means[l as usize * nv + v as usize])
+                .map(|&(l, v, w)| w * means.get(l, v))
                 .sum();
         }
         let start = calls

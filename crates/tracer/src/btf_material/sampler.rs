@@ -2,7 +2,7 @@
 
 use crate::bsdf::luminance;
 use crate::distribution::Distribution2D;
-use btf::{Btf, Weights3};
+use btf::{Btf, SliceMeans, Weights3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::TAU;
 
@@ -19,9 +19,8 @@ pub struct BtfSampler {
 }
 
 impl BtfSampler {
-    /// Builds one table per measured view from the dataset's per-slice mean colours
-    /// (`means[light · views + view]`).
-    pub fn new(btf: &Btf, means: &[Vec3]) -> BtfSampler {
+    /// Builds one table per measured view from the dataset's per-slice mean colours.
+    pub fn new(btf: &Btf, means: SliceMeans<'_>) -> BtfSampler {
         let source = btf.source();
         let convention = source.convention();
         let nv = source.views().len();
@@ -40,10 +39,7 @@ impl BtfSampler {
                             .map(|(pairs, n)| {
                                 pairs[..n]
                                     .iter()
-                                    .map(|&(l, vv, wt)| {
-                                        wt * luminance(means[l as usize * nv + vv as usize])
-                                            .max(0.0)
-                                    })
+                                    .map(|&(l, vv, wt)| wt * luminance(means.get(l, vv)).max(0.0))
                                     .sum::<f32>()
                             })
                             .unwrap_or(0.0);

@@ -52,8 +52,7 @@ fn hemi(u: Vec2) -> Vec3 {
 #[test]
 fn tabulated_sampler_is_a_bounded_density() {
     let (_dir, b) = dataset();
-    let table = b.mean_reflectance_table().unwrap().to_vec();
-    let s = BtfSampler::new(&b, &table);
+    let s = BtfSampler::new(&b, b.slice_means().unwrap());
     let mut rng = Sampler::new(7, 0, 0);
     for k in 0..6 {
         let t = 0.1 + 1.3 * k as f32 / 6.0;
@@ -214,7 +213,7 @@ fn prefetch_changes_no_value_and_loads_nothing() {
 #[test]
 fn deferred_sample_is_the_immediate_sample() {
     use crate::bsdf::{Bsdf, BsdfModel};
-    use crate::frame::Frame;
+    use btf::Frame;
     let (_dir, b) = dataset();
     let materials = [
         full_material(&b),

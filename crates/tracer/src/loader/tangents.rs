@@ -34,7 +34,7 @@ pub(super) fn generate_tangents(
             let ni = n[i];
             let t = (tu[i] - ni * ni.dot(tu[i]))
                 .try_normalize()
-                .unwrap_or_else(|| crate::frame::Frame::from_normal(ni).t);
+                .unwrap_or_else(|| btf::Frame::from_normal(ni).t_u);
             let w = if ni.cross(t).dot(-tv[i]) < 0.0 {
                 -1.0
             } else {
