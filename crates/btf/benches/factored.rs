@@ -132,7 +132,7 @@ fn bench(c: &mut Criterion) {
             .iter()
             .map(|q| {
                 let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
-                let taps = btf::material::bilinear_taps(q.x, q.y, b.width(), b.height());
+                let taps = btf::evaluator::bilinear_taps(q.x, q.y, b.width(), b.height());
                 (pairs, k, taps)
             })
             .collect();
