@@ -32,7 +32,7 @@ fn shared() -> &'static (Scratch, Btf) {
         )
         .unwrap();
         let b = Btf::open(&dir, opts()).unwrap();
-        (Scratch(dir), b)
+        (Scratch::kept(dir), b)
     })
 }
 

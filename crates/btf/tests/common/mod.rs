@@ -4,17 +4,22 @@
 use btf::{DirectionSpec, FileKind, GonioOptions, ProceduralMaterial, measure};
 use std::path::PathBuf;
 
-/// A fresh scratch folder (its path, and the folder itself, removed on drop).
-pub struct Scratch(pub PathBuf, tempfile::TempDir);
+/// A scratch folder: its path, and the folder when it is removed on drop.
+pub struct Scratch(pub PathBuf, Option<tempfile::TempDir>);
 
 impl Scratch {
-    /// A new folder whose name contains `tag` (for reading test failures).
+    /// A new folder whose name contains `tag` (for reading test failures), removed on drop.
     pub fn new(tag: &str) -> Scratch {
         let dir = tempfile::Builder::new()
             .prefix(&format!("btf-test-{tag}-"))
             .tempdir()
             .unwrap();
-        Scratch(dir.path().to_path_buf(), dir)
+        Scratch(dir.path().to_path_buf(), Some(dir))
+    }
+
+    /// A folder the caller made and keeps (not removed on drop).
+    pub fn kept(path: PathBuf) -> Scratch {
+        Scratch(path, None)
     }
 }
 
