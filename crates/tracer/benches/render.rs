@@ -18,7 +18,11 @@
 //! The machine may be shared and loaded: compare ratios within one run, and repeat (`--reps N`,
 //! the fastest time is kept) where a figure matters.
 //!
-//! `cargo bench -p tracer --bench render [-- --full] [-- --reps 3] [-- --only cornell]`
+//! Besides wall time the bench prints the process's CPU time of each render (BVH build excluded)
+//! and the efficiency from it (`cpu ×`), which other jobs on the machine disturb much less.
+//!
+//! `cargo bench -p tracer --bench render [-- --full] [-- --reps 3] [-- --only cornell]
+//! [-- --variants sobol-rr3,indep-rr3] [-- --seeds 4]`
 
 use glam::Vec3;
 use std::path::{Path, PathBuf};
@@ -200,6 +204,21 @@ struct Case {
     settings: RenderSettings,
 }
 
+/// CPU time of the whole process (all threads) so far: on a machine other jobs load, the render's
+/// CPU time moves far less than its wall time (it still includes cache and core sharing).
+fn process_cpu_time() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec and the clock id is a constant libc knows.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if r != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
 fn rel_mse(img: &[Vec3], reference: &[Vec3]) -> f64 {
     let mut s = 0.0f64;
     for (a, r) in img.iter().zip(reference) {
@@ -255,7 +274,16 @@ fn main() {
             .cloned()
     };
     let reps: usize = value("--reps").and_then(|s| s.parse().ok()).unwrap_or(1);
+    // relMSE of one render at the bench's few samples is itself noisy (±10 % between seeds on the
+    // Cornell box): `--seeds N` averages it over N seeds (times are the fastest of all renders).
+    let seeds: u64 = value("--seeds")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1)
+        .max(1);
     let only = value("--only");
+    // Variant names with '-' for ' ', comma-separated (e.g. `--variants sobol-rr3,indep-rr3`).
+    let chosen: Option<Vec<String>> =
+        value("--variants").map(|v| v.split(',').map(|n| n.replace('-', " ")).collect());
 
     let mut cases = Vec::new();
     let want = |n: &str| only.as_deref().is_none_or(|o| o == n);
@@ -309,40 +337,66 @@ fn main() {
     }
 
     println!(
-        "{:<8} {:<12} {:>4} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8}",
+        "{:<8} {:<12} {:>4} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
         "scene",
         "variant",
         "spp",
         "time s",
+        "cpu s",
         "Msamples/s",
         "Mrays/s",
         "relMSE",
         "1/(t·err)",
-        "eff ×"
+        "eff ×",
+        "cpu ×"
     );
     for case in &cases {
         let reference = (!quick).then(|| reference(case, refresh));
+        // Built once per scene, so neither time includes the BVH build.
+        let accel = tracer::accel::Accel::from_scene(&case.scene);
         let mut base_eff = None;
+        let mut base_cpu_eff = None;
         for (vname, kind, rr_depth) in variants() {
-            let rs = RenderSettings {
-                sampler: kind,
-                rr_depth,
-                ..case.settings.clone()
-            };
-            let mut best: Option<(Duration, tracer::Rendered)> = None;
-            for _ in 0..reps.max(1) {
-                let out = tracer::render(&case.scene, &rs, &|_, _| {}).expect("render");
-                let t = out.stats.render_time;
-                if best.as_ref().is_none_or(|(b, _)| t < *b) {
-                    best = Some((t, out));
-                }
+            if chosen
+                .as_ref()
+                .is_some_and(|c| !c.iter().any(|n| n == vname))
+            {
+                continue;
             }
+            let mut best: Option<(Duration, tracer::Rendered)> = None;
+            let mut best_cpu: Option<Duration> = None;
+            let mut err_sum = 0.0;
+            for seed in 0..seeds {
+                let rs = RenderSettings {
+                    sampler: kind,
+                    rr_depth,
+                    seed: case.settings.seed + seed,
+                    ..case.settings.clone()
+                };
+                let mut err = None;
+                for _ in 0..reps.max(1) {
+                    let c0 = process_cpu_time();
+                    let out = tracer::render_with_accel(&case.scene, &accel, &rs, &|_, _| {})
+                        .expect("render");
+                    let cpu = process_cpu_time() - c0;
+                    best_cpu = Some(best_cpu.map_or(cpu, |b| b.min(cpu)));
+                    err.get_or_insert_with(|| {
+                        reference
+                            .as_ref()
+                            .map(|r| rel_mse(&out.film.pixels, r))
+                            .unwrap_or(f64::NAN)
+                    });
+                    let t = out.stats.render_time;
+                    if best.as_ref().is_none_or(|(b, _)| t < *b) {
+                        best = Some((t, out));
+                    }
+                }
+                err_sum += err.expect("one repetition");
+            }
+            let err = err_sum / seeds as f64;
             let (t, out) = best.expect("one repetition");
             let secs = t.as_secs_f64();
-            let err = reference
-                .as_ref()
-                .map(|r| rel_mse(&out.film.pixels, r))
-                .unwrap_or(f64::NAN);
+            let cpu = best_cpu.expect("one repetition").as_secs_f64();
             let eff = 1.0 / (secs * err);
             let ratio = match base_eff {
                 None => {
@@ -351,17 +405,21 @@ fn main() {
                 }
                 Some(b) => eff / b,
             };
+            let cpu_eff = 1.0 / (cpu * err);
+            let cpu_ratio = cpu_eff / *base_cpu_eff.get_or_insert(cpu_eff);
             println!(
-                "{:<8} {:<12} {:>4} {:>9.3} {:>10.3} {:>10.3} {:>10.5} {:>10.1} {:>8.3}",
+                "{:<8} {:<12} {:>4} {:>9.3} {:>9.3} {:>10.3} {:>10.3} {:>10.5} {:>10.1} {:>8.3} {:>8.3}",
                 case.name,
                 vname,
-                rs.spp,
+                case.settings.spp,
                 secs,
+                cpu,
                 out.stats.samples as f64 / secs / 1e6,
                 out.stats.rays() as f64 / secs / 1e6,
                 err,
                 eff,
-                ratio
+                ratio,
+                cpu_ratio
             );
         }
     }

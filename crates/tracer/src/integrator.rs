@@ -135,8 +135,19 @@ impl Integrator<'_> {
             };
 
             // (a) One light, chosen by power among the punctual lights and emissive triangles.
-            let u_pick = sampler.next_uniform_u32();
-            let u_tri = sampler.next_2d();
+            // Numbers are drawn only for choices the scene has (the same for every path, so the
+            // dimensions stay aligned across a pixel's samples): a light choice among several, a
+            // point on an emissive triangle.
+            let u_pick = if self.lights.len() > 1 {
+                sampler.next_uniform_u32()
+            } else {
+                0
+            };
+            let u_tri = if self.lights.has_area_lights() {
+                sampler.next_2d()
+            } else {
+                glam::Vec2::ZERO
+            };
             match self.lights.sample(scene, u_pick, u_tri) {
                 Some(SampledLight::Punctual { light, pmf }) => {
                     if let Some(ls) = light.sample_li(si.p)
@@ -189,10 +200,9 @@ impl Integrator<'_> {
                 None => {}
             }
 
-            // (b) Environment.
-            let u_env = sampler.next_2d();
+            // (b) Environment (its numbers are drawn only when there is one to sample).
             if env_sampled
-                && let Some(es) = self.env.sample(u_env)
+                && let Some(es) = self.env.sample(sampler.next_2d())
                 && es.le != Vec3::ZERO
                 && let Some(f) = light_f(es.wi)
             {
@@ -209,8 +219,8 @@ impl Integrator<'_> {
 
             // Continue the path by sampling the BSDF.
             let u_bsdf = sampler.next_2d();
-            let u_lobe = sampler.next_f32();
-            let u_rr = sampler.next_f32();
+            // Lobe choice and roulette as one point: one draw instead of two.
+            let glam::Vec2 { x: u_lobe, y: u_rr } = sampler.next_2d();
             if visibility_first && depth + 1 < self.rr_depth {
                 // No roulette at the next depth, so nothing needs the value before the ray is
                 // traced: trace it while the BSDF's slices load (the same value, applied after).

@@ -97,6 +97,11 @@ impl LightSampler {
         self.distribution.is_empty()
     }
 
+    /// Number of lights (punctual lights and emissive triangles).
+    pub fn len(&self) -> usize {
+        self.punctual + self.triangles.len()
+    }
+
     /// True when the scene has emissive triangles.
     pub fn has_area_lights(&self) -> bool {
         !self.triangles.is_empty()

@@ -10,7 +10,10 @@
 //! its bits, so every dimension sees the pixel's samples in another order while each pixel's first
 //! 2^j samples stay a stratified (0, j, 2)-net and neighbouring pixels together form larger nets.
 //! The values are Owen-scrambled with a per-dimension seed (the hash of Laine & Karras as improved
-//! by Burley, "Practical Hash-based Owen Scrambling", 2020).
+//! by Burley, "Practical Hash-based Owen Scrambling", 2020). Both permutations work on
+//! bit-reversed values, where that hash is nested, so a 2-D draw costs three reversals and no
+//! hash (the dimension's seeds are a table entry XOR the render's key). Dimensions from
+//! [`SOBOL_DIMENSIONS`] on are independent hashed numbers.
 //!
 //! The index depends only on (full-image pixel, sample index) and the scrambles only on (seed,
 //! dimension), so a sample's numbers never depend on thread, tile or crop. Each call to
@@ -133,6 +136,71 @@ fn to_f32(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
+/// [`SOBOL_1_BYTES`] with every value bit-reversed: the scramble works on reversed values, and
+/// reversal is linear over GF(2), so the reversed value of an index is the XOR of these.
+const SOBOL_1_REV_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut v = 0;
+        while v < 256 {
+            t[b][v] = SOBOL_1_BYTES[b][v].reverse_bits();
+            v += 1;
+        }
+        b += 1;
+    }
+    t
+};
+
+/// Sobol dimension 1 of index `a`, bit-reversed (`sobol_1(a).reverse_bits()`).
+#[inline]
+fn sobol_1_reversed(a: u32) -> u32 {
+    let t = &SOBOL_1_REV_BYTES;
+    t[0][(a & 255) as usize]
+        ^ t[1][((a >> 8) & 255) as usize]
+        ^ t[2][((a >> 16) & 255) as usize]
+        ^ t[3][(a >> 24) as usize]
+}
+
+/// The Laine–Karras permutation (Burley's constants) of a bit-reversed value: bit i of the result
+/// depends only on bits 0..=i of `x` and the seed, and the map is a bijection of the low i + 1
+/// bits for every i. `owen_scramble(v, s) == laine_karras(v.reverse_bits(), s).reverse_bits()`.
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x ^= x.wrapping_mul(0x3d20_adea);
+    x = x.wrapping_add(seed);
+    x = x.wrapping_mul((seed >> 16) | 1);
+    x ^= x.wrapping_mul(0x0552_6c56);
+    x ^= x.wrapping_mul(0x53a2_2864);
+    x
+}
+
+/// Sobol dimensions per camera sample; later ones are independent hashed numbers. Each bounce of
+/// the integrator draws 7 dimensions (light choice 1, light point 2, BSDF direction 2, lobe and
+/// roulette 2; the environment 2 more when there is one) after the camera's 2, so this covers
+/// the camera and about four bounces, where stratification pays; deeper vertices carry little of
+/// the error and a hash costs a fraction of a scrambled Sobol point.
+pub const SOBOL_DIMENSIONS: u32 = 32;
+
+/// A multiplier of the golden ratio's fraction, to spread small integers over 64 bits.
+const GOLDEN: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// A fixed random 64-bit value per Sobol dimension, XORed with the render's key for that
+/// dimension's scramble seeds: a load instead of a hash per draw.
+const DIMENSION_HASHES: [u64; SOBOL_DIMENSIONS as usize] = {
+    let mut t = [0u64; SOBOL_DIMENSIONS as usize];
+    let mut d = 0;
+    while d < SOBOL_DIMENSIONS as usize {
+        // SplitMix64's output function (as `mix64`), written out for const evaluation.
+        let mut z = (d as u64 + 1).wrapping_mul(GOLDEN);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        t[d] = z ^ (z >> 31);
+        d += 1;
+    }
+    t
+};
+
 /// What every [`ZSobolSampler`] of a render shares: the seed and the index layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ZSobolLayout {
@@ -178,11 +246,14 @@ impl ZSobolLayout {
             let p = ((mix64(higher ^ key) >> 24) % 24) as usize;
             pixel |= (((PERMUTATIONS[p] >> (2 * digit)) & 3) as u64) << shift;
         }
+        let k = self.log2_spp;
         ZSobolPixel {
-            seed: self.seed,
-            log2_spp: self.log2_spp,
-            pixel: pixel << self.log2_spp,
+            dimension_key: mix64(self.seed ^ 0x1319_8a2e_0370_7344),
+            // The Sobol index is 32 bits: images beyond 2^32 samples wrap (and repeat points).
+            pixel: (pixel << k) as u32,
             pixel_key: mix64(pixel ^ key) as u32,
+            sample_mask: if k == 0 { 0 } else { !0u32 << (32 - k.min(32)) },
+            pixel_hash: mix64(pixel.wrapping_mul(GOLDEN) ^ key),
         }
     }
 }
@@ -191,23 +262,27 @@ impl ZSobolLayout {
 /// index costs one hash per base-4 digit: paid once per pixel, not per sample).
 #[derive(Clone, Copy, Debug)]
 pub struct ZSobolPixel {
-    seed: u64,
-    log2_spp: u32,
-    pixel: u64,
+    /// Hashed with the dimension for its scramble seeds.
+    dimension_key: u64,
+    /// The permuted pixel part of the Sobol index, shifted above the sample bits.
+    pixel: u32,
+    /// Varies the sample-number permutation between pixels.
     pixel_key: u32,
+    /// The sample number's bits once bit-reversed (the top log2(spp) bits).
+    sample_mask: u32,
+    /// Seeds the independent numbers beyond [`SOBOL_DIMENSIONS`].
+    pixel_hash: u64,
 }
 
 impl ZSobolPixel {
     /// The sampler of sample `sample` of this pixel.
     #[inline]
     pub fn sampler(&self, sample: u32) -> ZSobolSampler {
-        let mask = (1u64 << self.log2_spp) - 1;
+        let sample_reversed = sample.reverse_bits() & self.sample_mask;
         ZSobolSampler {
-            seed: self.seed,
-            log2_spp: self.log2_spp,
-            pixel: self.pixel,
-            pixel_key: self.pixel_key,
-            sample: sample as u64 & mask,
+            pixel: *self,
+            sample_reversed,
+            sample_hash: mix64(self.pixel_hash ^ (sample as u64).wrapping_mul(GOLDEN)),
             dimension: 0,
         }
     }
@@ -216,42 +291,54 @@ impl ZSobolPixel {
 /// The sampler of one camera sample (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct ZSobolSampler {
-    seed: u64,
-    log2_spp: u32,
-    /// The permuted pixel part of the Sobol index, shifted above the sample bits.
-    pixel: u64,
-    pixel_key: u32,
-    sample: u64,
+    pixel: ZSobolPixel,
+    /// The sample number bit-reversed and masked to its log2(spp) bits (at the top).
+    sample_reversed: u32,
+    /// Seeds the independent numbers beyond [`SOBOL_DIMENSIONS`].
+    sample_hash: u64,
     dimension: u32,
 }
 
 impl ZSobolSampler {
-    /// The Sobol index of the current dimension and the dimension's scramble seeds: the pixel part
-    /// and the sample number under a nested permutation drawn for (pixel, dimension).
+    /// One 64-bit random value of the dimension (below [`SOBOL_DIMENSIONS`]): the
+    /// sample-permutation seed and two value scrambles.
     #[inline]
-    fn index_and_seeds(&self) -> (u32, u32, u32) {
-        let h = mix64(self.seed ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        let k = self.log2_spp;
-        let sample = if k == 0 {
-            0
-        } else {
-            // Owen-scrambling the sample number's top-aligned bits permutes it so that the
-            // samples sharing their higher bits stay together (nested), as a net needs.
-            let s = (self.sample as u32) << (32 - k);
-            (owen_scramble(s, (h >> 32) as u32 ^ self.pixel_key) >> (32 - k)) as u64
-        };
-        let index = (self.pixel | sample) as u32;
-        let s0 = h as u32;
-        let s1 = mix64(h) as u32;
-        (index, s0, s1)
+    fn dimension_hash(&self) -> u64 {
+        DIMENSION_HASHES[self.dimension as usize] ^ self.pixel.dimension_key
+    }
+
+    /// The Sobol index of the current dimension: the pixel part and the sample number under a
+    /// nested permutation drawn for (pixel, dimension).
+    #[inline]
+    fn index(&self, h: u64) -> u32 {
+        // The sample number is kept bit-reversed, where the Laine–Karras permutation makes each
+        // bit depend on the bits below it, i.e. on the more significant bits of the number: so
+        // the samples sharing their higher bits stay together (nested), as a net needs. Only its
+        // top log2(spp) bits are the sample's (the lower ones are the same for every sample).
+        let p = laine_karras(
+            self.sample_reversed,
+            (h >> 32) as u32 ^ self.pixel.pixel_key,
+        ) & self.pixel.sample_mask;
+        self.pixel.pixel | p.reverse_bits()
+    }
+
+    /// 64 independent bits for dimension pairs beyond [`SOBOL_DIMENSIONS`].
+    #[inline]
+    fn hashed(&self) -> u64 {
+        mix64(self.sample_hash ^ (self.dimension as u64).wrapping_mul(GOLDEN))
     }
 
     /// A number in [0, 1) as 32-bit fixed point.
     #[inline]
     pub fn next_uniform_u32(&mut self) -> u32 {
-        let (index, s0, _) = self.index_and_seeds();
+        let v = if self.dimension < SOBOL_DIMENSIONS {
+            let h = self.dimension_hash();
+            laine_karras(self.index(h), h as u32).reverse_bits()
+        } else {
+            self.hashed() as u32
+        };
         self.dimension += 1;
-        owen_scramble(sobol_0(index), s0)
+        v
     }
 
     /// A number in [0, 1).
@@ -263,22 +350,30 @@ impl ZSobolSampler {
     /// A point in [0, 1)².
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
-        let (index, s0, s1) = self.index_and_seeds();
+        let (x, y) = if self.dimension < SOBOL_DIMENSIONS {
+            let h = self.dimension_hash();
+            let index = self.index(h);
+            let s1 = (h.wrapping_mul(GOLDEN) >> 32) as u32;
+            // Owen-scrambled Sobol dimensions 0 and 1: sobol_0(i) reversed is i itself.
+            (
+                laine_karras(index, h as u32).reverse_bits(),
+                laine_karras(sobol_1_reversed(index), s1).reverse_bits(),
+            )
+        } else {
+            let h = self.hashed();
+            (h as u32, (h >> 32) as u32)
+        };
         self.dimension += 2;
-        Vec2::new(
-            to_f32(owen_scramble(sobol_0(index), s0)),
-            to_f32(owen_scramble(sobol_1(index), s1)),
-        )
+        Vec2::new(to_f32(x), to_f32(y))
     }
 
     /// 32 bits for uses that need an integer (stochastic choices made elsewhere): a hash of the
     /// sample and the dimension, not a Sobol value.
     #[inline]
     pub fn next_u32(&mut self) -> u32 {
-        let h =
-            mix64((self.pixel | self.sample) ^ mix64(self.seed ^ ((self.dimension as u64) << 40)));
+        let h = self.hashed();
         self.dimension += 1;
-        h as u32
+        (h >> 32) as u32
     }
 }
 
@@ -336,6 +431,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The scramble on reversed values is the same Owen scramble: the sampler's fast path
+    /// (values kept bit-reversed, one reversal at the end) gives the points of the definition.
+    #[test]
+    fn reversed_domain_scramble_matches_the_definition() {
+        let mut r = crate::sampler::Sampler::new(5, 0, 0);
+        for _ in 0..5000 {
+            let (i, seed) = (r.next_u32(), r.next_u32());
+            assert_eq!(
+                laine_karras(i, seed).reverse_bits(),
+                owen_scramble(sobol_0(i), seed)
+            );
+            assert_eq!(
+                laine_karras(sobol_1_reversed(i), seed).reverse_bits(),
+                owen_scramble(sobol_1(i), seed)
+            );
+        }
+    }
+
+    /// Dimensions beyond [`SOBOL_DIMENSIONS`] are hashed numbers: uniform, and different per sample.
+    #[test]
+    fn hashed_dimensions_are_uniform_and_per_sample() {
+        let layout = ZSobolLayout::new(3, 16, 16, 64);
+        let mut sum = 0.0f64;
+        let mut firsts = std::collections::HashSet::new();
+        let n = 16 * 16 * 64;
+        for i in 0..n {
+            let mut z = layout.sampler(i % 16, (i / 16) % 16, i / 256);
+            for _ in 0..SOBOL_DIMENSIONS / 2 {
+                z.next_2d();
+            }
+            let p = z.next_2d();
+            assert!((0.0..1.0).contains(&p.x) && (0.0..1.0).contains(&p.y));
+            sum += (p.x + p.y) as f64;
+            firsts.insert(p.x.to_bits());
+        }
+        let mean = sum / (2 * n) as f64;
+        assert!((mean - 0.5).abs() < 0.01, "mean {mean}");
+        assert!(
+            firsts.len() > n as usize * 9 / 10,
+            "{} distinct",
+            firsts.len()
+        );
     }
 
     /// Owen scrambling keeps dyadic intervals: values sharing their top k bits still do.
