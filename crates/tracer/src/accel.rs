@@ -5,8 +5,13 @@
 //! intersection callback reads them sequentially) and map hits back to the input order through
 //! `primitive_indices`. Barycentrics come from `RtTriangle::compute_barycentric` — in obvhs 0.4.0
 //! `Triangle::compute_barycentric` returns values scaled by the triangle's doubled area.
+//!
+//! The traversal loops are obvhs' own (its exported `traverse!` macro) compiled twice: for the
+//! x86-64 baseline and, chosen at run time when the CPU has them, with AVX2/FMA/BMI/LZCNT enabled
+//! (no global target-cpu flag; the same arithmetic, so the same images). The environment variable
+//! `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline build, for measuring the difference.
 
-use glam::{Vec2, Vec3, Vec3A};
+use glam::{UVec2, Vec2, Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
     cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
@@ -41,6 +46,8 @@ pub struct Accel {
     tris: Vec<RtTriangle>,
     /// `input_index[k]` = input-order index of `tris[k]`.
     input_index: Vec<u32>,
+    /// The CPU runs the x86-64-v3 traversal kernels (AVX2, FMA, BMI1/2, LZCNT).
+    x86_v3: bool,
 }
 
 impl std::fmt::Debug for Accel {
@@ -60,6 +67,7 @@ impl Accel {
                 bvh: None,
                 tris: Vec::new(),
                 input_index: Vec::new(),
+                x86_v3: false,
             };
         }
         let ob: Vec<ObTriangle> = triangles
@@ -90,6 +98,7 @@ impl Accel {
             bvh: Some(bvh),
             tris,
             input_index,
+            x86_v3: has_x86_v3() && std::env::var_os("BTF_TRACE_NO_SIMD_DISPATCH").is_none(),
         }
     }
 
@@ -118,15 +127,20 @@ impl Accel {
     pub fn closest(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);
-        let mut hit = RayHit::none();
-        if !bvh.ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
-            return None;
-        }
-        let k = hit.primitive_id as usize;
+        let found = dispatch!(
+            self.x86_v3,
+            closest_v3,
+            closest_generic,
+            bvh,
+            &self.tris,
+            ray
+        );
+        let (k, t) = found?;
+        let k = k as usize;
         let bary = self.tris[k].compute_barycentric(&ray);
         Some(Hit {
             triangle: self.input_index[k],
-            t: hit.t,
+            t,
             bary,
         })
     }
@@ -136,12 +150,128 @@ impl Accel {
     pub fn occluded(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> bool {
         match &self.bvh {
             None => false,
-            Some(bvh) => !bvh.ray_traverse_miss(
-                Ray::new(origin.into(), canonical(dir), tmin, tmax),
-                |r, id| self.tris[id].intersect(r),
-            ),
+            Some(bvh) => {
+                let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);
+                dispatch!(
+                    self.x86_v3,
+                    occluded_v3,
+                    occluded_generic,
+                    bvh,
+                    &self.tris,
+                    ray
+                )
+            }
         }
     }
+}
+
+/// Calls the x86-64-v3 (AVX2, FMA, BMI, LZCNT) build of a traversal kernel when the CPU has those
+/// features (checked once, when the accelerator is made), else the baseline build.
+macro_rules! dispatch {
+    ($v3:expr, $fast:ident, $base:ident, $($arg:expr),*) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if $v3 {
+                // SAFETY: `$v3` is true only when the CPU reported every feature `$fast` enables.
+                unsafe { $fast($($arg),*) }
+            } else {
+                $base($($arg),*)
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = $v3;
+            $base($($arg),*)
+        }
+    }};
+}
+use dispatch;
+
+/// True when the CPU runs the x86-64-v3 kernels (always false elsewhere).
+fn has_x86_v3() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("bmi1")
+            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("lzcnt")
+            && std::arch::is_x86_feature_detected!("popcnt")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Closest-hit traversal: (BVH-order triangle, t) of the nearest hit. The body is obvhs' own
+/// `ray_traverse` (its exported `traverse!` macro), so both builds compute the same numbers; only
+/// the instructions differ (the arithmetic has no fused operations to contract, the images are
+/// bit-identical).
+#[inline(always)]
+fn closest_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
+    let mut traverse_ray = ray;
+    let mut state = bvh.new_traversal(ray.direction);
+    let mut node;
+    let mut hit = RayHit::none();
+    obvhs::traverse!(
+        bvh,
+        node,
+        state,
+        node.intersect_ray(&traverse_ray, state.oct_inv4),
+        {
+            let t = tris[state.primitive_id as usize].intersect(&traverse_ray);
+            if t < traverse_ray.tmax {
+                hit.primitive_id = state.primitive_id;
+                hit.t = t;
+                traverse_ray.tmax = t;
+            }
+        }
+    );
+    (hit.t < ray.tmax).then_some((hit.primitive_id, hit.t))
+}
+
+/// Any-hit traversal: true when some triangle lies on the ray (stops at the first).
+#[inline(always)]
+fn occluded_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
+    let mut state = bvh.new_traversal(ray.direction);
+    let mut node;
+    let mut occluded = false;
+    'outer: {
+        obvhs::traverse!(
+            bvh,
+            node,
+            state,
+            node.intersect_ray(&ray, state.oct_inv4),
+            {
+                if tris[state.primitive_id as usize].intersect(&ray) < ray.tmax {
+                    occluded = true;
+                    break 'outer;
+                }
+            }
+        );
+    }
+    occluded
+}
+
+fn closest_generic(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
+    closest_body(bvh, tris, ray)
+}
+
+fn occluded_generic(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
+    occluded_body(bvh, tris, ray)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn closest_v3(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
+    closest_body(bvh, tris, ray)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn occluded_v3(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
+    occluded_body(bvh, tris, ray)
 }
 
 #[cfg(test)]
