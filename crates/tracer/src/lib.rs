@@ -43,7 +43,7 @@
 //! panic on, `import.rs` reads buffers and images within the sizes the file states,
 //! `textures.rs` decodes images, `materials.rs` converts materials, `node_graph.rs` checks that
 //! the nodes form trees, `nodes.rs` walks them (transforms, cameras, lights), `mesh.rs` reads
-//! primitives and their attributes, `tangents.rs` generates tangents for normal maps, and
+//! primitives and their attributes, `tangents.rs` generates MikkTSpace tangents for normal maps, and
 //! `ranges.rs` checks physical parameters against the ranges of the specification. For an
 //! animation, `animation.rs` samples the file's channels at a frame's time,
 //! `pose.rs` re-places meshes, cameras and lights from the node hierarchy, and `refit.rs` updates

@@ -1,10 +1,10 @@
 //! Meshes and their attributes: a primitive's triangles (lists, strips and fans; points and lines
 //! are skipped with a warning), positions through the world matrix, normals through its inverse
 //! transpose, tangents through the matrix with the handedness flipped with the winding when the
-//! determinant is negative, both UV sets; tangents are generated for normal maps without TANGENT.
+//! determinant is negative, both UV sets; MikkTSpace tangents for normal maps without TANGENT.
 
 use super::nodes::LoadCtx;
-use super::tangents::generate_tangents;
+use super::tangents::mikktspace_tangents;
 use super::workarounds::{accessor_layout_error, accessor_type_error};
 use crate::scene::MeshData;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
@@ -105,6 +105,32 @@ impl LoadCtx<'_> {
             ));
             return;
         }
+        let file_normals: Vec<Vec3> = reader
+            .read_normals()
+            .map(|it| it.map(Vec3::from_array).collect())
+            .unwrap_or_default();
+        let uv0: Vec<Vec2> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().map(Vec2::from_array).collect())
+            .unwrap_or_default();
+        let uv1: Vec<Vec2> = reader
+            .read_tex_coords(1)
+            .map(|t| t.into_f32().map(Vec2::from_array).collect())
+            .unwrap_or_default();
+        // TANGENT as the file gives it or, for a normal map without it, as MikkTSpace makes it from
+        // the file's positions, normals, UVs and winding; either is then placed by the node.
+        let mut file_tangents: Vec<Vec4> = reader
+            .read_tangents()
+            .map(|it| it.map(Vec4::from_array).collect())
+            .unwrap_or_default();
+        if file_tangents.is_empty()
+            && let Some(nt) = prim.material().normal_texture()
+        {
+            let uvs = if nt.tex_coord() == 0 { &uv0 } else { &uv1 };
+            if uvs.len() == n && file_normals.len() == n {
+                file_tangents = mikktspace_tangents(&positions, &file_normals, uvs, &tris);
+            }
+        }
         let m3 = Mat3::from_mat4(world);
         let det = m3.determinant();
         let normal_m = if det.abs() > 1e-30 {
@@ -122,52 +148,23 @@ impl LoadCtx<'_> {
             .iter()
             .map(|&p| world.transform_point3(p))
             .collect();
-        let normals: Vec<Vec3> = reader
-            .read_normals()
-            .map(|it| {
-                it.map(|v| (normal_m * Vec3::from_array(v)).normalize_or_zero())
-                    .collect()
-            })
-            .unwrap_or_default();
-        let uv0: Vec<Vec2> = reader
-            .read_tex_coords(0)
-            .map(|t| t.into_f32().map(Vec2::from_array).collect())
-            .unwrap_or_default();
-        let uv1: Vec<Vec2> = reader
-            .read_tex_coords(1)
-            .map(|t| t.into_f32().map(Vec2::from_array).collect())
-            .unwrap_or_default();
+        let normals: Vec<Vec3> = file_normals
+            .iter()
+            .map(|&v| (normal_m * v).normalize_or_zero())
+            .collect();
         let hand = if det < 0.0 { -1.0 } else { 1.0 };
-        let mut tangents: Vec<Vec4> = reader
-            .read_tangents()
-            .map(|it| {
-                it.map(|t| {
-                    let xyz = (m3 * Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
-                    xyz.extend(if t[3] < 0.0 { -hand } else { hand })
-                })
-                .collect()
+        let tangents: Vec<Vec4> = file_tangents
+            .iter()
+            .map(|t| {
+                let xyz = (m3 * t.truncate()).normalize_or_zero();
+                xyz.extend(if t.w < 0.0 { -hand } else { hand })
             })
-            .unwrap_or_default();
-
+            .collect();
         let material = prim
             .material()
             .index()
             .map(|i| i as u32)
             .unwrap_or(self.default_material);
-        let normal_mapped = prim.material().normal_texture();
-        if tangents.is_empty()
-            && let Some(nt) = normal_mapped
-        {
-            let set = nt.tex_coord();
-            let uvs = if set == 0 { &uv0 } else { &uv1 };
-            if uvs.len() == n && normals.len() == n {
-                tangents = generate_tangents(&world_p, &normals, uvs, &tris);
-                self.builder.warn(format!(
-                    "mesh {mesh_name}: normal map without TANGENT; tangents generated from UV derivatives \
-                     (not MikkTSpace, so baked normal maps may shade slightly differently)"
-                ));
-            }
-        }
         let data = MeshData {
             positions: world_p,
             normals,

@@ -6,7 +6,7 @@
 //! the matrix (handedness flipped with the winding when the determinant is negative). Triangle
 //! lists, strips and fans are loaded; points and lines are skipped with a warning. Missing normals
 //! give flat shading (glTF asks for flat normals). A normal-mapped primitive without TANGENT gets
-//! per-vertex tangents accumulated from its triangles' dP/du (not MikkTSpace; see the warning).
+//! MikkTSpace tangents, as the specification asks.
 //! KHR_materials_specular is honoured for its factors when a file uses it (not when it requires
 //! it: the gltf crate refuses required extensions it does not know).
 //!
@@ -15,7 +15,7 @@
 //! [`textures`] (images decoded, texture references), [`materials`] (glTF materials and the BTF
 //! settings in `extras`), [`node_graph`] (the nodes form trees), [`nodes`] (the node walk,
 //! transforms, cameras, lights), [`mesh`] (primitives and their attributes), [`tangents`]
-//! (tangents for normal maps without TANGENT); [`ranges`] checks physical parameters (camera,
+//! (MikkTSpace tangents for normal maps without TANGENT); [`ranges`] checks physical parameters (camera,
 //! light, material values) against the ranges the specification gives them.
 
 pub mod import;
