@@ -116,8 +116,24 @@ pub fn feature_pairs(btf: &Btf) -> Vec<(u32, u32)> {
     pairs
 }
 
-/// Decodes the feature slices (outside the cache: they are read once) and builds the features.
+/// The features of `btf`: from the spatial factors of a factored file (a PCA of all its slices,
+/// [`btf::Factors::spatial_features`], nothing decoded), else from the decoded feature slices.
 pub fn features(btf: &Btf) -> Result<FeatureImage, crate::TracerError> {
+    let src = btf.source();
+    let (w, h) = (src.width() as usize, src.height() as usize);
+    if let Some((channels, data)) = btf
+        .factors()
+        .and_then(|f| f.spatial_features(COMPONENTS / 3))
+    {
+        return Ok(FeatureImage::new(w, h, channels, data)?);
+    }
+    slice_features(btf)
+}
+
+/// Decodes the feature slices (outside the cache: they are read once) and builds the features
+/// (log-compressed, then PCA): what a folder of raw slices gets, and the reference the
+/// factor-based features are compared with.
+pub fn slice_features(btf: &Btf) -> Result<FeatureImage, crate::TracerError> {
     use rayon::prelude::*;
     let src = btf.source();
     let (w, h) = (src.width() as usize, src.height() as usize);
@@ -154,14 +170,17 @@ fn dataset_id(btf: &Btf) -> Result<String, crate::TracerError> {
     }
     let h = fnv.finish();
     Ok(format!(
-        "frontal {h:016x} | {} | {} bytes | {}x{} | {}x{} slices | pairs {:?} | components {COMPONENTS}",
+        "frontal {h:016x} | {} | {} bytes | {}x{} | {}x{} slices | {} | components {COMPONENTS}",
         src.format_name(),
         src.size_on_disk(),
         src.width(),
         src.height(),
         src.lights().len(),
         src.views().len(),
-        feature_pairs(btf),
+        match btf.factors() {
+            Some(_) => "features from the spatial factors".to_string(),
+            None => format!("pairs {:?}", feature_pairs(btf)),
+        },
     ))
 }
 
@@ -267,6 +286,7 @@ pub fn tile_set(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Instant;
 
     #[test]
     fn spread_starts_frontal_and_keeps_apart() {
@@ -283,5 +303,77 @@ mod tests {
                 assert!(cos < 30f32.to_radians().cos() + 1e-4, "{a} {b} too close");
             }
         }
+    }
+
+    fn demo_fabric() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/btf/fabric")
+    }
+
+    /// A factored file's features come from its spatial factors (no slice decoded) and give a
+    /// valid tile set: the asked-for number of source tiles inside the sample, and every lookup of
+    /// the enlarged texture a texel of the sample. Prints how it compares with the slice-based
+    /// features of the raw folder it was compressed from (time, chosen origins).
+    #[test]
+    fn factored_features_give_a_valid_tile_set() {
+        let raw = Btf::open(&demo_fabric(), btf::BtfOptions::default()).unwrap();
+        let opts = btf::CompressOptions {
+            rank: btf::Rank::Components(8),
+            ..Default::default()
+        };
+        let (file, _) = btf::compress(&**raw.source(), &opts, &|_, _, _| {}).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("fabric-k8.btf");
+        file.save(&path).unwrap();
+        let fac = Btf::open(&path, btf::BtfOptions::default()).unwrap();
+        let (w, h) = (fac.width(), fac.height());
+
+        let t0 = Instant::now();
+        let from_factors = features(&fac).unwrap();
+        let factor_time = t0.elapsed();
+        assert_eq!(from_factors.channels, COMPONENTS);
+        assert_eq!(
+            (from_factors.width, from_factors.height),
+            (w as usize, h as usize)
+        );
+        // Not the slice path: that one is log-compressed, so the two differ.
+        let from_slices = slice_features(&fac).unwrap();
+        assert_ne!(from_factors.data, from_slices.data);
+
+        let t1 = Instant::now();
+        let raw_features = slice_features(&raw).unwrap();
+        let slice_time = t1.elapsed();
+        let params = AnalysisParams {
+            tiles: 2,
+            ..AnalysisParams::default()
+        };
+        let tiles = roller::analyze(&from_factors, &params).unwrap();
+        let reference = roller::analyze(&raw_features, &params).unwrap();
+        let r = tiles.report();
+        assert_eq!(r.source_origins.len(), 2);
+        assert_eq!(tiles.sample_size(), (w, h));
+        for &[x, y] in &r.source_origins {
+            assert!(
+                x < w && y < h,
+                "origin ({x}, {y}) outside the {w}×{h} sample"
+            );
+        }
+        for y in -40..(3 * h as i64) {
+            for x in -40..(3 * w as i64) {
+                let (sx, sy) = tiles.lookup(x, y);
+                assert!(sx < w && sy < h, "lookup ({x}, {y}) gave ({sx}, {sy})");
+            }
+        }
+        assert!(r.seam_cost.is_finite());
+        eprintln!(
+            "features: spatial factors {:.1} ms, decoded slices {:.1} ms; origins {:?} (tile {} px, seam cost {:.3}) vs slices {:?} (tile {} px, seam cost {:.3})",
+            factor_time.as_secs_f64() * 1e3,
+            slice_time.as_secs_f64() * 1e3,
+            r.source_origins,
+            r.tile_size,
+            r.seam_cost,
+            reference.report().source_origins,
+            reference.report().tile_size,
+            reference.report().seam_cost,
+        );
     }
 }

@@ -13,6 +13,7 @@
 //! The kernels are chosen once per dataset at run time ([`kernel`]): AVX2 + FMA where the CPU
 //! has them (the build targets baseline x86-64), the portable loops elsewhere.
 
+mod features;
 mod kernel;
 #[cfg(test)]
 mod tests;

@@ -217,3 +217,40 @@ fn rows_are_line_aligned() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(60))]
+    /// With every component kept, feature distances are the distances over all slices of the
+    /// factored data (per channel, before the colour model's decode).
+    #[test]
+    fn spatial_features_keep_distances_over_all_slices(c in case(), t1 in 0u32..25, t2 in 0u32..25) {
+        let f = build(&c);
+        let kmin = *f.k.iter().min().unwrap();
+        let (channels, feats) = f.spatial_features(kmin).unwrap();
+        prop_assert_eq!(channels, 3 * kmin);
+        let texels = (f.width * f.height) as usize;
+        prop_assert_eq!(feats.len(), texels * channels);
+        // Only channels whose K equals the smallest are complete.
+        let (i, j) = (t1 as usize % texels, t2 as usize % texels);
+        for ch in (0..3).filter(|&ch| f.k[ch] == kmin) {
+            let fi = &feats[i * channels + ch * kmin..i * channels + (ch + 1) * kmin];
+            let fj = &feats[j * channels + ch * kmin..j * channels + (ch + 1) * kmin];
+            let got: f64 = fi.iter().zip(fj).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum();
+            let (ao, so) = (f.angular.offset[ch], f.spatial.offset[ch]);
+            let (si, sj) = (f.spatial.row(i), f.spatial.row(j));
+            let mut want = 0f64;
+            let mut scale = 0f64;
+            for r in 0..f.angular.rows() {
+                let a = f.angular.row(r);
+                let (mut di, mut dj) = (0f64, 0f64);
+                for q in 0..kmin {
+                    di += a[ao + q] as f64 * si[so + q] as f64;
+                    dj += a[ao + q] as f64 * sj[so + q] as f64;
+                }
+                want += (di - dj).powi(2);
+                scale += di * di + dj * dj;
+            }
+            prop_assert!((got - want).abs() <= 1e-4 * scale + 1e-12, "channel {}: {} vs {}", ch, got, want);
+        }
+    }
+}
