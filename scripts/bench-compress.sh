@@ -35,7 +35,7 @@ for k in "${ks[@]}"; do
         # compress reports on stderr too: keep its lines, then time's figures.
         grep -vE '^\s+[A-Z][a-zA-Z ()/:%-]+: ' "$work/time-k$k-$model.txt" | grep -v '^\s*$' \
             | sed "s/^/$tag /" || true
-        grep -E 'Elapsed \(wall|Maximum resident|Percent of CPU' "$work/time-k$k-$model.txt" \
+        grep -E 'User time|System time|Elapsed \(wall|Maximum resident|Percent of CPU' "$work/time-k$k-$model.txt" \
             | sed -E "s/^\s*/$tag /"
         echo "$tag file bytes: $(stat -c %s "$out")"
     done
