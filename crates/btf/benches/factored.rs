@@ -49,6 +49,26 @@ fn factored(dirs: Vec<(f32, f32)>, size: u32, k: usize, model: i32) -> Btf {
     Btf::from_factored(Arc::new(f), BtfOptions::default())
 }
 
+/// One query's (light, view, weight) triples, how many of them count, and its bilinear taps.
+type Prepared = (
+    btf::evaluator::SliceWeights9,
+    usize,
+    ([(u32, u32); 4], [f32; 4]),
+);
+
+/// The trace's direction weights and bilinear taps worked out beforehand, as the tracer has them
+/// when it evaluates: what is left to time is the material's data access alone.
+fn prepared(b: &Btf, trace: &[Query]) -> Vec<Prepared> {
+    trace
+        .iter()
+        .map(|q| {
+            let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
+            let taps = btf::evaluator::bilinear_taps(q.x, q.y, b.width(), b.height());
+            (pairs, k, taps)
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let raw = open(1.0);
     let bonn81: Vec<(f32, f32)> = raw
@@ -92,14 +112,7 @@ fn bench(c: &mut Criterion) {
             black_box(b.eval(q.x, q.y, q.wi, q.wo).unwrap());
         });
         // The material cost alone: weights and taps made beforehand, as the tracer has them.
-        let pre: Vec<_> = trace
-            .iter()
-            .map(|q| {
-                let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
-                let taps = btf::evaluator::bilinear_taps(q.x, q.y, b.width(), b.height());
-                (pairs, k, taps)
-            })
-            .collect();
+        let pre = prepared(b, &trace);
         let (taps_wall, _) = per_call(n, |i| {
             let (pairs, k, (t, w)) = &pre[i % pre.len()];
             black_box(b.eval_taps(&pairs[..*k], t, w).unwrap());
@@ -128,14 +141,7 @@ fn bench(c: &mut Criterion) {
         let f = b.factors().unwrap();
         let size = b.width() as f32;
         let trace = random_trace(4096, size, 17);
-        let pre: Vec<_> = trace
-            .iter()
-            .map(|q| {
-                let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
-                let taps = btf::evaluator::bilinear_taps(q.x, q.y, b.width(), b.height());
-                (pairs, k, taps)
-            })
-            .collect();
+        let pre = prepared(b, &trace);
         let (mut fast, mut port) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
             let (t, _) = per_call(n / 2, |i| {
@@ -165,14 +171,7 @@ fn bench(c: &mut Criterion) {
     ] {
         let size = b.width() as f32;
         let trace = random_trace(4096, size, 13);
-        let pre: Vec<_> = trace
-            .iter()
-            .map(|q| {
-                let (pairs, k) = b.weights(q.wi, q.wo).unwrap_or(([(0, 0, 0.0); 9], 0));
-                let taps = btf::evaluator::bilinear_taps(q.x, q.y, b.width(), b.height());
-                (pairs, k, taps)
-            })
-            .collect();
+        let pre = prepared(b, &trace);
         let mut i = 0;
         g.bench_function(format!("eval_taps_{name}"), |bn| {
             bn.iter(|| {
