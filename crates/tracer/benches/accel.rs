@@ -23,7 +23,7 @@ use btf::Frame;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use std::hint::black_box;
-use tracer::accel::Accel;
+use tracer::accel::{Accel, Kernel};
 use tracer::sampler::Sampler;
 use tracer::sampling::{cosine_hemisphere, uniform_sphere};
 
@@ -146,7 +146,7 @@ fn bench_layout(c: &mut Criterion, grid: bool) {
     let diffuse = diffuse_rays(&accel, &tris, &rays);
     // `-- --test` is a smoke run: skip the extra timed passes.
     if !std::env::args().any(|a| a == "--test") {
-        cpu_report(name, &tris, &one_thread, &accel, &rays, &diffuse);
+        cpu_report(name, &tris, &one_thread, &rays, &diffuse);
     }
     g.throughput(Throughput::Elements(rays.len() as u64));
     g.bench_function("closest_hit_1_thread", |b| {
@@ -250,12 +250,13 @@ fn cpu_seconds(mut f: impl FnMut()) -> Option<f64> {
     Some(best)
 }
 
-/// Prints build CPU time and per-thread Mrays/s measured in CPU time.
+/// Prints build CPU time and per-thread Mrays/s measured in CPU time, for each traversal kernel
+/// (`accel::Kernel`; the same hits, different code) in this one run, with each kernel's speed
+/// relative to the first (obvhs' baseline build).
 fn cpu_report(
     name: &str,
     tris: &[[Vec3; 3]],
     one_thread: &rayon::ThreadPool,
-    accel: &Accel,
     rays: &[(Vec3, Vec3)],
     diffuse: &[(Vec3, Vec3)],
 ) {
@@ -264,7 +265,8 @@ fn cpu_report(
     }) else {
         return;
     };
-    let mrays = |rays: &[(Vec3, Vec3)], shadow: bool| {
+    println!("{name} (CPU time, 1 thread): build {build:.2} s");
+    let mrays = |accel: &Accel, rays: &[(Vec3, Vec3)], shadow: bool| {
         let s = cpu_seconds(|| {
             let mut n = 0u32;
             for &(o, d) in rays {
@@ -279,15 +281,35 @@ fn cpu_report(
         .unwrap_or(f64::NAN);
         rays.len() as f64 / s * 1e-6
     };
-    println!(
-        "{name} (CPU time, 1 thread): build {build:.2} s; random rays: closest {:.2}, shadow {:.2} \
-         Mrays/s; diffuse rays ({} of them): closest {:.2}, shadow {:.2} Mrays/s",
-        mrays(rays, false),
-        mrays(rays, true),
-        diffuse.len(),
-        mrays(diffuse, false),
-        mrays(diffuse, true),
-    );
+    let mut accel = Accel::build(tris);
+    let mut first: Option<[f64; 4]> = None;
+    for kernel in [Kernel::Baseline, Kernel::ObvhsV3, Kernel::Wide8V3] {
+        accel.set_kernel(kernel);
+        if accel.kernel() != kernel {
+            continue;
+        }
+        let f = [
+            mrays(&accel, rays, false),
+            mrays(&accel, rays, true),
+            mrays(&accel, diffuse, false),
+            mrays(&accel, diffuse, true),
+        ];
+        let base = *first.get_or_insert(f);
+        let r = |i: usize| f[i] / base[i];
+        println!(
+            "  {kernel:?}: random rays: closest {:.2} ({:.2}×), shadow {:.2} ({:.2}×) Mrays/s; \
+             diffuse rays ({} of them): closest {:.2} ({:.2}×), shadow {:.2} ({:.2}×) Mrays/s",
+            f[0],
+            r(0),
+            f[1],
+            r(1),
+            diffuse.len(),
+            f[2],
+            r(2),
+            f[3],
+            r(3),
+        );
+    }
 }
 
 /// Cosine-distributed rays leaving the surface at the closest hits of `rays`.

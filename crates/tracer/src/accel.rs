@@ -6,15 +6,18 @@
 //! `primitive_indices`. Barycentrics come from `RtTriangle::compute_barycentric` — in obvhs 0.4.0
 //! `Triangle::compute_barycentric` returns values scaled by the triangle's doubled area.
 //!
-//! The traversal loops are obvhs' own (its exported `traverse!` macro) compiled twice: for the
-//! x86-64 baseline and, chosen at run time when the CPU has them, with AVX2/FMA/BMI/LZCNT enabled
-//! (no global target-cpu flag; the same arithmetic, so the same images). The environment variable
-//! `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline build, for measuring the difference.
+//! The traversal loop is obvhs' own (its exported `traverse!` macro: child order by ray octant,
+//! a stack of node groups). It runs with one of three node tests ([`Kernel`]): obvhs' SSE test
+//! in the x86-64 baseline build, the same compiled with AVX2/FMA/BMI/LZCNT, or — the default when
+//! the CPU has those features — our 8-wide AVX2 test (`wide8.rs`), chosen at run time (no global
+//! target-cpu flag). All three compute the same numbers, so images do not depend on the kernel.
+//! `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline, `BTF_TRACE_KERNEL` names a kernel, for
+//! measuring the difference.
 
 use glam::{UVec2, Vec2, Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
-    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
+    cwbvh::{CwBvh, builder::build_cwbvh_from_tris, node::CwBvhNode},
     ray::{Ray, RayHit},
     rt_triangle::RtTriangle,
     triangle::Triangle as ObTriangle,
@@ -40,14 +43,41 @@ fn canonical(d: Vec3) -> Vec3A {
     Vec3A::from(d) + Vec3A::ZERO
 }
 
+/// Which traversal kernel an [`Accel`] runs. All of them find the same hits (bit for bit); they
+/// differ in speed only, and exist side by side so one benchmark run can compare them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// obvhs' traversal and node test, baseline x86-64 (SSE2) build.
+    Baseline,
+    /// obvhs' traversal and node test compiled with x86-64-v3 features (AVX2, FMA, BMI, LZCNT).
+    ObvhsV3,
+    /// obvhs' traversal order with our node test: all eight children of a CWBVH node in one
+    /// AVX2 slab test (x86-64-v3 only).
+    Wide8V3,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs, unless `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline
+    /// (or `BTF_TRACE_KERNEL` = `baseline` | `obvhs-v3` | `wide8-v3` names one, for measuring).
+    pub fn detect() -> Kernel {
+        if !has_x86_v3() || std::env::var_os("BTF_TRACE_NO_SIMD_DISPATCH").is_some() {
+            return Kernel::Baseline;
+        }
+        match std::env::var("BTF_TRACE_KERNEL").as_deref() {
+            Ok("baseline") => Kernel::Baseline,
+            Ok("obvhs-v3") => Kernel::ObvhsV3,
+            _ => Kernel::Wide8V3,
+        }
+    }
+}
+
 /// The BVH with its triangles in BVH order.
 pub struct Accel {
     bvh: Option<CwBvh>,
     tris: Vec<RtTriangle>,
     /// `input_index[k]` = input-order index of `tris[k]`.
     input_index: Vec<u32>,
-    /// The CPU runs the x86-64-v3 traversal kernels (AVX2, FMA, BMI1/2, LZCNT).
-    x86_v3: bool,
+    kernel: Kernel,
 }
 
 impl std::fmt::Debug for Accel {
@@ -67,7 +97,7 @@ impl Accel {
                 bvh: None,
                 tris: Vec::new(),
                 input_index: Vec::new(),
-                x86_v3: false,
+                kernel: Kernel::Baseline,
             };
         }
         let ob: Vec<ObTriangle> = triangles
@@ -98,8 +128,23 @@ impl Accel {
             bvh: Some(bvh),
             tris,
             input_index,
-            x86_v3: has_x86_v3() && std::env::var_os("BTF_TRACE_NO_SIMD_DISPATCH").is_none(),
+            kernel: Kernel::detect(),
         }
+    }
+
+    /// The traversal kernel in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Chooses the traversal kernel (for benchmarks and tests: every kernel finds the same hits).
+    /// A kernel this CPU cannot run falls back to [`Kernel::Baseline`].
+    pub fn set_kernel(&mut self, kernel: Kernel) {
+        self.kernel = if kernel == Kernel::Baseline || has_x86_v3() {
+            kernel
+        } else {
+            Kernel::Baseline
+        };
     }
 
     /// Builds the BVH over a scene's triangles.
@@ -128,8 +173,9 @@ impl Accel {
         let bvh = self.bvh.as_ref()?;
         let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);
         let found = dispatch!(
-            self.x86_v3,
+            self.kernel,
             closest_v3,
+            closest_wide8,
             closest_generic,
             bvh,
             &self.tris,
@@ -153,8 +199,9 @@ impl Accel {
             Some(bvh) => {
                 let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);
                 dispatch!(
-                    self.x86_v3,
+                    self.kernel,
                     occluded_v3,
+                    occluded_wide8,
                     occluded_generic,
                     bvh,
                     &self.tris,
@@ -165,22 +212,23 @@ impl Accel {
     }
 }
 
-/// Calls the x86-64-v3 (AVX2, FMA, BMI, LZCNT) build of a traversal kernel when the CPU has those
-/// features (checked once, when the accelerator is made), else the baseline build.
+/// Calls the kernel's function: an x86-64-v3 (AVX2, FMA, BMI, LZCNT) build only when the CPU has
+/// those features (checked when the kernel is chosen), else the baseline build.
 macro_rules! dispatch {
-    ($v3:expr, $fast:ident, $base:ident, $($arg:expr),*) => {{
+    ($kernel:expr, $v3:ident, $wide8:ident, $base:ident, $($arg:expr),*) => {{
         #[cfg(target_arch = "x86_64")]
         {
-            if $v3 {
-                // SAFETY: `$v3` is true only when the CPU reported every feature `$fast` enables.
-                unsafe { $fast($($arg),*) }
-            } else {
-                $base($($arg),*)
+            match $kernel {
+                // SAFETY: the v3 kernels are chosen only when the CPU reported every feature
+                // they enable (`Kernel::detect`, `Accel::set_kernel`).
+                Kernel::Wide8V3 => unsafe { $wide8($($arg),*) },
+                Kernel::ObvhsV3 => unsafe { $v3($($arg),*) },
+                Kernel::Baseline => $base($($arg),*),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = $v3;
+            let _ = $kernel;
             $base($($arg),*)
         }
     }};
@@ -209,16 +257,17 @@ fn has_x86_v3() -> bool {
 /// the instructions differ (the arithmetic has no fused operations to contract, the images are
 /// bit-identical).
 #[inline(always)]
-fn closest_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
+fn closest_body<N: NodeTest>(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
     let mut traverse_ray = ray;
     let mut state = bvh.new_traversal(ray.direction);
     let mut node;
     let mut hit = RayHit::none();
+    let mut test = N::new(&ray);
     obvhs::traverse!(
         bvh,
         node,
         state,
-        node.intersect_ray(&traverse_ray, state.oct_inv4),
+        test.hits(node, &traverse_ray, state.oct_inv4),
         {
             let t = tris[state.primitive_id as usize].intersect(&traverse_ray);
             if t < traverse_ray.tmax {
@@ -233,16 +282,17 @@ fn closest_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)
 
 /// Any-hit traversal: true when some triangle lies on the ray (stops at the first).
 #[inline(always)]
-fn occluded_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
+fn occluded_body<N: NodeTest>(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
     let mut state = bvh.new_traversal(ray.direction);
     let mut node;
     let mut occluded = false;
+    let mut test = N::new(&ray);
     'outer: {
         obvhs::traverse!(
             bvh,
             node,
             state,
-            node.intersect_ray(&ray, state.oct_inv4),
+            test.hits(node, &ray, state.oct_inv4),
             {
                 if tris[state.primitive_id as usize].intersect(&ray) < ray.tmax {
                     occluded = true;
@@ -255,23 +305,59 @@ fn occluded_body(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
 }
 
 fn closest_generic(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
-    closest_body(bvh, tris, ray)
+    closest_body::<ObvhsNodeTest>(bvh, tris, ray)
 }
 
 fn occluded_generic(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
-    occluded_body(bvh, tris, ray)
+    occluded_body::<ObvhsNodeTest>(bvh, tris, ray)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
 fn closest_v3(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
-    closest_body(bvh, tris, ray)
+    closest_body::<ObvhsNodeTest>(bvh, tris, ray)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
 fn occluded_v3(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
-    occluded_body(bvh, tris, ray)
+    occluded_body::<ObvhsNodeTest>(bvh, tris, ray)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn closest_wide8(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32)> {
+    closest_body::<crate::wide8::Wide8NodeTest>(bvh, tris, ray)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn occluded_wide8(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
+    occluded_body::<crate::wide8::Wide8NodeTest>(bvh, tris, ray)
+}
+
+/// A CWBVH node test: which children of a node the ray enters, as the hit mask obvhs'
+/// `traverse!` expects (internal children in the top byte, leaf triangles in the low 24 bits).
+pub(crate) trait NodeTest {
+    /// Per-ray state, made once before traversal.
+    fn new(ray: &Ray) -> Self;
+    /// The hit mask of `node` for `ray` (whose `tmax` may have shrunk since [`NodeTest::new`]).
+    fn hits(&mut self, node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32;
+}
+
+/// obvhs' own node test (SSE, four children at a time).
+struct ObvhsNodeTest;
+
+impl NodeTest for ObvhsNodeTest {
+    #[inline(always)]
+    fn new(_: &Ray) -> Self {
+        ObvhsNodeTest
+    }
+
+    #[inline(always)]
+    fn hits(&mut self, node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+        node.intersect_ray(ray, oct_inv4)
+    }
 }
 
 #[cfg(test)]
@@ -338,6 +424,60 @@ mod tests {
             }
         }
         assert!(checked > 100, "too few hits to mean anything: {checked}");
+    }
+
+    /// Every kernel finds the same hits bit for bit (same triangle, same t bits, same occlusion),
+    /// on random triangle soups and rays of random length, including axis-aligned directions.
+    #[test]
+    fn all_kernels_find_identical_hits() {
+        let mut s = Sampler::new(23, 0, 0);
+        let mut r3 = || Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE;
+        let tris: Vec<[Vec3; 3]> = (0..2000)
+            .map(|_| {
+                let c = r3() * 3.0;
+                [c + r3() * 0.2, c + r3() * 0.2, c + r3() * 0.2]
+            })
+            .collect();
+        let mut accels = [Kernel::Baseline, Kernel::ObvhsV3, Kernel::Wide8V3].map(|k| {
+            let mut a = Accel::build(&tris);
+            a.set_kernel(k);
+            a
+        });
+        if !has_x86_v3() {
+            // Only the baseline runs here; the comparison is vacuous but must not fail.
+            accels[1].set_kernel(Kernel::Baseline);
+        }
+        let mut hits = 0;
+        for i in 0..4000 {
+            let o = r3() * 4.0;
+            let mut d = r3();
+            if i % 7 == 0 {
+                // Axis-aligned directions (zero components) exercise the inverse's clamping.
+                d = Vec3::ZERO.with_x(d.x);
+            }
+            let d = d.normalize_or(Vec3::Y);
+            let tmax = if i % 3 == 0 { 2.0 * (i as f32 % 5.0) } else { f32::INFINITY };
+            let want = accels[0].closest(o, d, 0.0, tmax);
+            hits += want.is_some() as u32;
+            for a in &accels[1..] {
+                let got = a.closest(o, d, 0.0, tmax);
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        assert_eq!(g.triangle, w.triangle, "{:?}", a.kernel());
+                        assert_eq!(g.t.to_bits(), w.t.to_bits());
+                        assert_eq!(g.bary.x.to_bits(), w.bary.x.to_bits());
+                        assert_eq!(g.bary.y.to_bits(), w.bary.y.to_bits());
+                    }
+                    (None, None) => {}
+                    (g, w) => panic!("{:?}: {g:?} vs baseline {w:?}", a.kernel()),
+                }
+                assert_eq!(
+                    a.occluded(o, d, 0.0, tmax),
+                    accels[0].occluded(o, d, 0.0, tmax)
+                );
+            }
+        }
+        assert!(hits > 200, "too few hits to mean anything: {hits}");
     }
 
     #[test]

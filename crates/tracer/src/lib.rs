@@ -82,6 +82,8 @@ pub mod sampling;
 pub mod scene;
 pub mod sobol;
 pub mod texture;
+#[cfg(target_arch = "x86_64")]
+mod wide8;
 
 pub use error::TracerError;
 pub use render::{CameraSelect, RenderSettings, RenderStats, Rendered, render, render_with_accel};
