@@ -288,18 +288,12 @@ fn occluded_body<N: NodeTest>(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> boo
     let mut occluded = false;
     let mut test = N::new(&ray);
     'outer: {
-        obvhs::traverse!(
-            bvh,
-            node,
-            state,
-            test.hits(node, &ray, state.oct_inv4),
-            {
-                if tris[state.primitive_id as usize].intersect(&ray) < ray.tmax {
-                    occluded = true;
-                    break 'outer;
-                }
+        obvhs::traverse!(bvh, node, state, test.hits(node, &ray, state.oct_inv4), {
+            if tris[state.primitive_id as usize].intersect(&ray) < ray.tmax {
+                occluded = true;
+                break 'outer;
             }
-        );
+        });
     }
     occluded
 }
@@ -456,7 +450,11 @@ mod tests {
                 d = Vec3::ZERO.with_x(d.x);
             }
             let d = d.normalize_or(Vec3::Y);
-            let tmax = if i % 3 == 0 { 2.0 * (i as f32 % 5.0) } else { f32::INFINITY };
+            let tmax = if i % 3 == 0 {
+                2.0 * (i as f32 % 5.0)
+            } else {
+                f32::INFINITY
+            };
             let want = accels[0].closest(o, d, 0.0, tmax);
             hits += want.is_some() as u32;
             for a in &accels[1..] {
