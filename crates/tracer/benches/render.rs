@@ -22,7 +22,8 @@
 //! and the efficiency from it (`cpu ×`), which other jobs on the machine disturb much less.
 //!
 //! `cargo bench -p tracer --bench render [-- --full] [-- --reps 3] [-- --only cornell]
-//! [-- --variants sobol-rr3,indep-rr3] [-- --seeds 4]`
+//! [-- --variants sobol-rr3,indep-rr3] [-- --seeds 4]`; `--seeds` also prints the relMSE's
+//! standard error over the seeds.
 
 use glam::Vec3;
 use std::path::{Path, PathBuf};
@@ -41,14 +42,27 @@ fn cache_dir() -> PathBuf {
     target.join("bench-render")
 }
 
-/// The variants each scene is rendered with; the first is the baseline of the efficiency ratios.
+/// The variants a scene can be rendered with (sampler, Russian roulette start); the first is the
+/// renderer's default and the baseline of the efficiency ratios. Without `--variants` the bench
+/// renders the first [`DEFAULT_VARIANTS`]; the others are there to be named.
+const DEFAULT_VARIANTS: usize = 4;
+
+/// See [`DEFAULT_VARIANTS`].
 fn variants() -> Vec<(&'static str, SamplerKind, u32)> {
+    use SamplerKind::{Independent as I, ZSobol as Z};
     vec![
-        ("indep rr3", SamplerKind::Independent, 3),
-        ("sobol rr3", SamplerKind::ZSobol, 3),
-        ("indep rr5", SamplerKind::Independent, 5),
-        ("sobol rr5", SamplerKind::ZSobol, 5),
-        ("sobol rr1", SamplerKind::ZSobol, 1),
+        ("sobol rr5", Z, 5),
+        ("indep rr5", I, 5),
+        ("sobol rr3", Z, 3),
+        ("indep rr3", I, 3),
+        ("sobol rr4", Z, 4),
+        ("sobol rr6", Z, 6),
+        ("sobol rr1", Z, 1),
+        ("indep rr1", I, 1),
+        ("indep rr4", I, 4),
+        ("indep rr6", I, 6),
+        ("indep rr8", I, 8),
+        ("indep rr64", I, 64),
     ]
 }
 
@@ -337,7 +351,7 @@ fn main() {
     }
 
     println!(
-        "{:<8} {:<12} {:>4} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
+        "{:<8} {:<12} {:>4} {:>9} {:>9} {:>10} {:>10} {:>10} {:>8} {:>10} {:>8} {:>8}",
         "scene",
         "variant",
         "spp",
@@ -346,6 +360,7 @@ fn main() {
         "Msamples/s",
         "Mrays/s",
         "relMSE",
+        "± sem",
         "1/(t·err)",
         "eff ×",
         "cpu ×"
@@ -356,16 +371,17 @@ fn main() {
         let accel = tracer::accel::Accel::from_scene(&case.scene);
         let mut base_eff = None;
         let mut base_cpu_eff = None;
-        for (vname, kind, rr_depth) in variants() {
-            if chosen
-                .as_ref()
-                .is_some_and(|c| !c.iter().any(|n| n == vname))
-            {
+        for (i, (vname, kind, rr_depth)) in variants().into_iter().enumerate() {
+            let wanted = match &chosen {
+                Some(c) => c.iter().any(|n| n == vname),
+                None => i < DEFAULT_VARIANTS,
+            };
+            if !wanted {
                 continue;
             }
             let mut best: Option<(Duration, tracer::Rendered)> = None;
             let mut best_cpu: Option<Duration> = None;
-            let mut err_sum = 0.0;
+            let mut errs = Vec::new();
             for seed in 0..seeds {
                 let rs = RenderSettings {
                     sampler: kind,
@@ -391,9 +407,17 @@ fn main() {
                         best = Some((t, out));
                     }
                 }
-                err_sum += err.expect("one repetition");
+                errs.push(err.expect("one repetition"));
             }
-            let err = err_sum / seeds as f64;
+            let err = errs.iter().sum::<f64>() / seeds as f64;
+            // Standard error of that mean over the seeds (0 with one seed).
+            let sem = if seeds > 1 {
+                let var =
+                    errs.iter().map(|e| (e - err) * (e - err)).sum::<f64>() / (seeds - 1) as f64;
+                (var / seeds as f64).sqrt()
+            } else {
+                0.0
+            };
             let (t, out) = best.expect("one repetition");
             let secs = t.as_secs_f64();
             let cpu = best_cpu.expect("one repetition").as_secs_f64();
@@ -408,7 +432,7 @@ fn main() {
             let cpu_eff = 1.0 / (cpu * err);
             let cpu_ratio = cpu_eff / *base_cpu_eff.get_or_insert(cpu_eff);
             println!(
-                "{:<8} {:<12} {:>4} {:>9.3} {:>9.3} {:>10.3} {:>10.3} {:>10.5} {:>10.1} {:>8.3} {:>8.3}",
+                "{:<8} {:<12} {:>4} {:>9.3} {:>9.3} {:>10.3} {:>10.3} {:>10.5} {:>8.5} {:>10.1} {:>8.3} {:>8.3}",
                 case.name,
                 vname,
                 case.settings.spp,
@@ -417,6 +441,7 @@ fn main() {
                 out.stats.samples as f64 / secs / 1e6,
                 out.stats.rays() as f64 / secs / 1e6,
                 err,
+                sem,
                 eff,
                 ratio,
                 cpu_ratio

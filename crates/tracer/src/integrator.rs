@@ -42,9 +42,9 @@ pub struct RayCounters {
 }
 
 /// Russian roulette begins after this many scattering events unless set otherwise (pbrt-v4 starts
-/// after 1, Mitsuba 3 after 5: later costs time per sample and saves variance; see the render
-/// bench and docs/DESIGN.md).
-pub const RR_DEPTH: u32 = 3;
+/// after 1, Mitsuba 3 after 5: later costs time per sample and saves variance). 5 was the most
+/// efficient of 1–8 on both render-bench scenes (docs/DESIGN.md §10).
+pub const RR_DEPTH: u32 = 5;
 
 impl Integrator<'_> {
     /// Ray offset scale at `p`.
