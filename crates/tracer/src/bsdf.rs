@@ -222,6 +222,7 @@ pub struct Lambert {
 }
 
 impl Bxdf for Lambert {
+    #[inline]
     fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             Vec3::ZERO
@@ -229,6 +230,7 @@ impl Bxdf for Lambert {
             self.albedo * (FRAC_1_PI * wi.z)
         }
     }
+    #[inline]
     fn sample(&self, wo: Vec3, u: Vec2, _uc: f32) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
@@ -241,6 +243,7 @@ impl Bxdf for Lambert {
             pdf,
         })
     }
+    #[inline]
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             0.0
@@ -275,6 +278,7 @@ pub enum BsdfModel<'a> {
 }
 
 impl Bxdf for BsdfModel<'_> {
+    #[inline]
     fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match self {
             BsdfModel::Gltf(b) => b.eval(wo, wi),
@@ -282,6 +286,7 @@ impl Bxdf for BsdfModel<'_> {
             BsdfModel::Btf(b) => b.eval(wo, wi),
         }
     }
+    #[inline]
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         match self {
             BsdfModel::Gltf(b) => b.sample(wo, u, uc),
@@ -289,6 +294,7 @@ impl Bxdf for BsdfModel<'_> {
             BsdfModel::Btf(b) => b.sample(wo, u, uc),
         }
     }
+    #[inline]
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match self {
             BsdfModel::Gltf(b) => b.pdf(wo, wi),
@@ -336,6 +342,7 @@ pub struct Bsdf<'a> {
 impl Bsdf<'_> {
     /// f·cos θ_i for world-space directions; zero unless both lie on the viewer's side of the
     /// geometric normal (this BSDF reflects only).
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         if wi.dot(self.ng) <= 0.0 || wo.dot(self.ng) <= 0.0 {
             return Vec3::ZERO;
@@ -346,6 +353,7 @@ impl Bsdf<'_> {
 
     /// False when [`Bsdf::eval`] is zero for geometric reasons alone (either direction below the
     /// geometric or the shading horizon); a cheap test before an expensive evaluation.
+    #[inline]
     pub fn may_reflect(&self, wo: Vec3, wi: Vec3) -> bool {
         wi.dot(self.ng) > 0.0
             && wo.dot(self.ng) > 0.0
@@ -360,6 +368,7 @@ impl Bsdf<'_> {
     }
 
     /// Samples a world-space incident direction.
+    #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         let s = self.model.sample(self.frame.to_local(wo), u, uc)?;
         let wi = self.frame.to_world(s.wi);
@@ -418,6 +427,7 @@ impl Bsdf<'_> {
     }
 
     /// The density [`Self::sample`] draws world-space `wi` with.
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wi.dot(self.ng) <= 0.0 {
             return 0.0;

@@ -72,6 +72,7 @@ impl PunctualLight {
     }
 
     /// The light arriving at `p`, or `None` when none does (behind a spot's cone, at the light).
+    #[inline]
     pub fn sample_li(&self, p: Vec3) -> Option<LightSample> {
         match *self {
             PunctualLight::Point {

@@ -109,6 +109,7 @@ impl LightSampler {
 
     /// Chooses a light by power with the 32 uniform bits `u_pick`; for a triangle, a uniform
     /// point on it from `u`.
+    #[inline]
     pub fn sample<'s>(&self, scene: &'s Scene, u_pick: u32, u: Vec2) -> Option<SampledLight<'s>> {
         // Among many lights, the table entry and the light are two cache misses in a row: ask
         // for the bucket's own light while the entry loads (it is the choice most of the time).
