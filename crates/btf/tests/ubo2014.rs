@@ -12,16 +12,25 @@ use btf::{Btf, BtfError, BtfOptions, SliceSource, Ubo2014File};
 use glam::Vec3;
 use proptest::prelude::*;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Tracks the largest single allocation, to show that no claimed size is allocated unchecked.
 struct Counting;
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread: the test harness runs other tests (proptests with large valid files) beside
+    // the one that checks, and a global record saw their allocations. The reader is
+    // single-threaded, so the checking thread's record holds all of its allocations.
+    static LARGEST: Cell<usize> = const { Cell::new(0) };
+}
+fn record(size: usize) {
+    // `try_with`: allocations during thread teardown, after the slot is gone, are not recorded.
+    let _ = LARGEST.try_with(|l| l.set(l.get().max(size)));
+}
 // SAFETY: forwards to the system allocator; only records sizes.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        LARGEST.fetch_max(l.size(), Ordering::Relaxed);
+        record(l.size());
         // SAFETY: the caller's contract is the system allocator's.
         unsafe { System.alloc(l) }
     }
@@ -30,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        LARGEST.fetch_max(n, Ordering::Relaxed);
+        record(n);
         // SAFETY: as above.
         unsafe { System.realloc(p, l, n) }
     }
@@ -175,14 +184,14 @@ fn fmf_header_versions_and_dynamic_range_reduction() {
 
 /// The error names the file and contains `what`; nothing large was allocated.
 fn expect_error(bytes: &[u8], what: &str) {
-    LARGEST.store(0, Ordering::Relaxed);
+    LARGEST.with(|l| l.set(0));
     let e = match open(bytes) {
         Ok(_) => panic!("a bad file was read (expected \"{what}\")"),
         Err(e) => e.to_string(),
     };
     assert!(e.starts_with(NAME), "the error names the file: {e}");
     assert!(e.contains(what), "expected \"{what}\" in: {e}");
-    let largest = LARGEST.load(Ordering::Relaxed);
+    let largest = LARGEST.with(Cell::get);
     assert!(
         largest < 1 << 20,
         "allocated {largest} bytes for a bad file: {e}"
