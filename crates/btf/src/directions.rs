@@ -169,9 +169,35 @@ struct Grid {
     n: usize,
     ranges: Vec<(u32, u32)>,
     items: Vec<u32>,
+    /// Per cell its first candidate, or [`NO_FIRST`] (empty list, or an index that does not fit):
+    /// a 2-byte table small enough to stay in L1, so that the usual query — answered by the cell's
+    /// first triangle — reads neither `ranges` nor `items`, whose cache misses dominated the lookup.
+    first: Vec<u16>,
 }
 
+/// [`Grid::first`] of a cell whose list is empty or whose first item exceeds `u16`.
+const NO_FIRST: u16 = u16::MAX;
+
 impl Grid {
+    fn new(n: usize, ranges: Vec<(u32, u32)>, items: Vec<u32>) -> Grid {
+        let first = ranges
+            .iter()
+            .map(|&(s, l)| match l {
+                0 => NO_FIRST,
+                _ => u16::try_from(items[s as usize])
+                    .ok()
+                    .filter(|&i| i != NO_FIRST)
+                    .unwrap_or(NO_FIRST),
+            })
+            .collect();
+        Grid {
+            n,
+            ranges,
+            items,
+            first,
+        }
+    }
+
     #[inline]
     fn cell(&self, p: Vec3) -> usize {
         let f = self.n as f32 * 0.5;
@@ -182,7 +208,12 @@ impl Grid {
 
     #[inline]
     fn candidates(&self, p: Vec3) -> &[u32] {
-        let (s, l) = self.ranges[self.cell(p)];
+        self.cell_items(self.cell(p))
+    }
+
+    #[inline]
+    fn cell_items(&self, cell: usize) -> &[u32] {
+        let (s, l) = self.ranges[cell];
         &self.items[s as usize..(s + l) as usize]
     }
 }
@@ -248,7 +279,7 @@ impl DirectionInterpolator {
                 }
             }
         }
-        let grid = Self::build_grid(&dirs, &tris, mode, degenerate);
+        let grid = Self::build_grid(&dirs, &tris, mode, degenerate, true);
         let rim_grid = Self::build_rim_grid(&dirs, &rim);
         DirectionInterpolator {
             mode,
@@ -286,7 +317,15 @@ impl DirectionInterpolator {
         self.dirs.is_empty()
     }
 
-    fn build_grid(dirs: &[Vec3], tris: &[Tri], mode: Interpolation, degenerate: bool) -> Grid {
+    /// The lookup grid; `prune` drops triangles that provably miss a cell ([`tri_misses_cap`]),
+    /// which only tests compare against the unpruned lists.
+    fn build_grid(
+        dirs: &[Vec3],
+        tris: &[Tri],
+        mode: Interpolation,
+        degenerate: bool,
+        prune: bool,
+    ) -> Grid {
         let n = GRID;
         let mut ranges = Vec::with_capacity(n * n);
         let mut items = Vec::new();
@@ -314,6 +353,7 @@ impl DirectionInterpolator {
                         .iter()
                         .enumerate()
                         .filter(|(_, (c, r))| angle(cen, *c) <= rad + r + 1e-3)
+                        .filter(|&(i, _)| !(prune && tri_misses_cap(&tris[i], cen, rad)))
                         .map(|(i, (c, _))| (angle(cen, *c), i as u32))
                         .collect();
                     list.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -345,7 +385,7 @@ impl DirectionInterpolator {
                 ranges.push((start, items.len() as u32 - start));
             }
         }
-        Grid { n, ranges, items }
+        Grid::new(n, ranges, items)
     }
 
     /// Per cell, the rim edges within (distance of the nearest edge to the cell centre) + 2 · cell radius of
@@ -371,7 +411,7 @@ impl DirectionInterpolator {
                 ranges.push((start, items.len() as u32 - start));
             }
         }
-        Grid { n, ranges, items }
+        Grid::new(n, ranges, items)
     }
 
     /// Interpolation weights for a unit query direction `p` in the dataset frame (z ≥ 0).
@@ -402,11 +442,21 @@ impl DirectionInterpolator {
 
     #[inline]
     fn delaunay(&self, p: Vec3) -> Weights3 {
-        for &ti in self.grid.candidates(p) {
-            let t = &self.tris[ti as usize];
-            let w = [t.e[0].dot(p), t.e[1].dot(p), t.e[2].dot(p)];
-            if w[0] >= -1e-7 && w[1] >= -1e-7 && w[2] >= -1e-7 {
-                return finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]);
+        let cell = self.grid.cell(p);
+        let first = self.grid.first[cell];
+        // The cell's first candidate from the small table; the list (without it) only if it
+        // misses. The same triangles in the same order as the plain scan of the list.
+        let rest = if first != NO_FIRST {
+            if let Some(w) = inside(&self.tris[first as usize], p) {
+                return w;
+            }
+            &self.grid.cell_items(cell)[1..]
+        } else {
+            self.grid.cell_items(cell)
+        };
+        for &ti in rest {
+            if let Some(w) = inside(&self.tris[ti as usize], p) {
+                return w;
             }
         }
         self.rim_weights(p)
@@ -458,13 +508,20 @@ impl DirectionInterpolator {
             return [(self.nearest(p), 1.0), (0, 0.0), (0, 0.0)];
         }
         for t in &self.tris {
-            let w = [t.e[0].dot(p), t.e[1].dot(p), t.e[2].dot(p)];
-            if w[0] >= -1e-7 && w[1] >= -1e-7 && w[2] >= -1e-7 {
-                return finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]);
+            if let Some(w) = inside(t, p) {
+                return w;
             }
         }
         self.rim_weights(p)
     }
+}
+
+/// The weights of `p` in triangle `t`, if `p` is inside it (within a small tolerance).
+#[inline(always)]
+fn inside(t: &Tri, p: Vec3) -> Option<Weights3> {
+    let w = [t.e[0].dot(p), t.e[1].dot(p), t.e[2].dot(p)];
+    (w[0] >= -1e-7 && w[1] >= -1e-7 && w[2] >= -1e-7)
+        .then(|| finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]))
 }
 
 /// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights).
@@ -527,6 +584,24 @@ fn finish(mut w: Weights3) -> Weights3 {
         w.swap(0, 2);
     }
     w
+}
+
+/// Whether triangle `t` provably holds no point of the cap (`cen`, `rad`), even with the inside
+/// test's tolerance: the cap lies wholly beyond one edge's great circle. Dropping such triangles
+/// from a cell's candidates leaves the first one that holds a query unchanged (so the weights are
+/// the same), and cells outside the triangulated cap (queries beyond the outer ring) go straight to
+/// the rim instead of testing every nearby triangle first.
+fn tri_misses_cap(t: &Tri, cen: Vec3, rad: f32) -> bool {
+    // 1e-3 rad covers the inside test's -1e-7 on unnormalised edge normals and f32 rounding.
+    let reach = rad + 1e-3;
+    if reach >= std::f32::consts::FRAC_PI_2 {
+        return false;
+    }
+    let limit = -reach.sin();
+    t.e.iter().any(|e| {
+        let len = e.length();
+        len > 1e-6 && e.dot(cen) / len < limit
+    })
 }
 
 fn angle(a: Vec3, b: Vec3) -> f32 {
@@ -631,6 +706,45 @@ mod tests {
                 (70.0, 0.0),
             ]),
         ]
+    }
+
+    /// The interpolator of set `k` with unpruned candidate lists, as before pruning.
+    fn unpruned(k: usize) -> DirectionInterpolator {
+        let mut it = DirectionInterpolator::new(&sets()[k], Interpolation::Delaunay);
+        it.grid = DirectionInterpolator::build_grid(
+            &it.dirs,
+            &it.tris,
+            Interpolation::Delaunay,
+            it.degenerate,
+            false,
+        );
+        it
+    }
+
+    /// Pruning shortens the candidate lists (the cells beyond the outer ring empty) and changes
+    /// no weight by a single bit, on a dense sweep of the hemisphere down to the horizon.
+    #[test]
+    fn pruned_grid_gives_the_same_weights() {
+        for k in 0..sets().len() {
+            let (pruned, full) = (interp(k, Interpolation::Delaunay), unpruned(k));
+            assert!(pruned.grid.items.len() < full.grid.items.len(), "set {k}");
+            for i in 0..=400 {
+                for j in 0..360 {
+                    let th = 90.0 * i as f32 / 400.0;
+                    let p = dir(th, j as f32 + 0.37 * i as f32);
+                    // The lookup as it was: every candidate of the unpruned cell in order.
+                    let legacy = full
+                        .grid
+                        .candidates(p)
+                        .iter()
+                        .find_map(|&ti| inside(&full.tris[ti as usize], p))
+                        .unwrap_or_else(|| full.rim_weights(p));
+                    let (a, b) = (pruned.weights(p), legacy);
+                    let bits = |w: Weights3| w.map(|(i, x)| (i, x.to_bits()));
+                    assert_eq!(bits(a), bits(b), "set {k}, θ {th}, φ {j}");
+                }
+            }
+        }
     }
 
     proptest! {

@@ -63,6 +63,11 @@ impl Distribution1D {
         self.total
     }
 
+    /// The cumulative distribution, `len() + 1` values from 0 to 1 (for flattened copies).
+    pub(crate) fn cdf(&self) -> &[f32] {
+        &self.cdf
+    }
+
     /// The probability of choosing item `i`.
     pub fn pmf(&self, i: usize) -> f32 {
         match (self.cdf.get(i), self.cdf.get(i + 1)) {
@@ -125,6 +130,11 @@ impl Distribution2D {
             .collect();
         let marginal = Distribution1D::new(&rows.iter().map(|r| r.total()).collect::<Vec<_>>());
         Distribution2D { rows, marginal }
+    }
+
+    /// The distribution over rows and each row's distribution (for flattened copies).
+    pub(crate) fn parts(&self) -> (&Distribution1D, &[Distribution1D]) {
+        (&self.marginal, &self.rows)
     }
 
     /// Samples a point in [0, 1)² and returns it with its density.

@@ -65,7 +65,12 @@ impl BtfBsdf<'_> {
     /// ray). Does nothing unless evaluating reads slices; never changes a value.
     #[inline]
     fn prefetch_slices(&self, wo: Vec3, wi: Vec3) {
-        if !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 {
+        // Resident factors have nothing to load: skip the weights (the evaluation works them out).
+        if !self.reads_slices()
+            || wi.z <= 0.0
+            || wo.z <= 0.0
+            || self.material.btf.factors().is_some()
+        {
             return;
         }
         let (Some(views), Some(lights)) = (self.views(wo), self.light_weights(wi)) else {

@@ -15,7 +15,85 @@ pub(crate) const UNIFORM_FRACTION: f32 = 0.2;
 
 /// Importance sampling of ω_i for a given ω_o from per-view tables of mean reflectance.
 pub struct BtfSampler {
-    tables: Vec<Distribution2D>,
+    tables: Vec<ViewTable>,
+}
+
+/// Floats of one [`ViewTable`]: the marginal CDF over cos θ, then one CDF over φ per cos θ bin.
+const TABLE_FLOATS: usize = (COS_BINS + 1) + COS_BINS * (PHI_BINS + 1);
+
+/// One view's [`Distribution2D`] over (φ/2π, cos θ) flattened into one contiguous block of its
+/// CDFs (2.2 KB): drawing and the density read one block instead of chasing the pointers of a
+/// vector of rows (whose cache misses cost more than the arithmetic). Same values and the same
+/// arithmetic as the distribution it copies, so the same points and densities to the bit.
+#[derive(Clone)]
+struct ViewTable {
+    cdf: Box<[f32; TABLE_FLOATS]>,
+}
+
+impl ViewTable {
+    fn new(d: &Distribution2D) -> ViewTable {
+        let (marginal, rows) = d.parts();
+        let mut cdf = Box::new([0f32; TABLE_FLOATS]);
+        let mut at = 0;
+        for part in std::iter::once(marginal).chain(rows) {
+            let c = part.cdf();
+            cdf[at..at + c.len()].copy_from_slice(c);
+            at += c.len();
+        }
+        assert_eq!(at, TABLE_FLOATS, "sampling table of unexpected size");
+        ViewTable { cdf }
+    }
+
+    #[inline(always)]
+    fn marginal(&self) -> &[f32] {
+        &self.cdf[..COS_BINS + 1]
+    }
+
+    #[inline(always)]
+    fn row(&self, r: usize) -> &[f32] {
+        let s = COS_BINS + 1 + r * (PHI_BINS + 1);
+        &self.cdf[s..s + PHI_BINS + 1]
+    }
+
+    /// [`Distribution2D::sample`]'s point.
+    #[inline]
+    fn sample(&self, u: Vec2) -> Vec2 {
+        let (v, row) = sample_continuous(self.marginal(), u.y);
+        let (x, _) = sample_continuous(self.row(row), u.x);
+        Vec2::new(x, v)
+    }
+
+    /// [`Distribution2D::density`].
+    #[inline]
+    fn density(&self, p: Vec2) -> f32 {
+        let row = ((p.y * COS_BINS as f32) as usize).min(COS_BINS - 1);
+        density(self.marginal(), p.y) * density(self.row(row), p.x)
+    }
+}
+
+/// `Distribution1D::sample_continuous` over a CDF of n + 1 values: (x, cell).
+#[inline(always)]
+fn sample_continuous(cdf: &[f32], u: f32) -> (f32, usize) {
+    let n = cdf.len() - 1;
+    let i = cdf
+        .partition_point(|&c| c <= u)
+        .saturating_sub(1)
+        .min(n.saturating_sub(1));
+    let p = cdf[i + 1] - cdf[i];
+    let rest = if p > 0.0 {
+        ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
+    } else {
+        0.0
+    };
+    ((i as f32 + rest) / n as f32, i)
+}
+
+/// `Distribution1D::density` over a CDF of n + 1 values.
+#[inline(always)]
+fn density(cdf: &[f32], x: f32) -> f32 {
+    let n = cdf.len() - 1;
+    let i = ((x * n as f32) as usize).min(n - 1);
+    (cdf[i + 1] - cdf[i]) * n as f32
 }
 
 impl BtfSampler {
@@ -49,7 +127,7 @@ impl BtfSampler {
                 if w.iter().all(|&x| x <= 0.0) {
                     w.iter_mut().for_each(|x| *x = 1.0);
                 }
-                Distribution2D::new(&w, PHI_BINS, COS_BINS)
+                ViewTable::new(&Distribution2D::new(&w, PHI_BINS, COS_BINS))
             })
             .collect();
         BtfSampler { tables }
@@ -58,11 +136,10 @@ impl BtfSampler {
     /// Draws local ω_i for the ω_o whose view interpolation weights are `views`
     /// ([`Btf::view_weights`]); returns it with its solid-angle density.
     pub fn sample(&self, views: &Weights3, u: Vec2, uc: f32) -> Option<(Vec3, f32)> {
-        let wi = if uc < UNIFORM_FRACTION {
-            let z = u.x;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = TAU * u.y;
-            Vec3::new(r * phi.cos(), r * phi.sin(), z)
+        // The density is read at the drawn table point itself (φ/2π, cos θ), not recovered from
+        // ω_i through atan2: the same density except on bin edges (a set of measure zero).
+        let p = if uc < UNIFORM_FRACTION {
+            Vec2::new(u.y, u.x)
         } else {
             // Reuse uc to pick the view: remap the part above the uniform fraction to [0, 1).
             let mut x = (uc - UNIFORM_FRACTION) / (1.0 - UNIFORM_FRACTION);
@@ -77,14 +154,30 @@ impl BtfSampler {
                 }
                 x -= w;
             }
-            let (p, _) = self.tables[pick as usize].sample(u);
-            let cos_t = p.y.clamp(0.0, 1.0);
-            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-            let phi = p.x * TAU;
-            Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+            let p = self.tables[pick as usize].sample(u);
+            Vec2::new(p.x, p.y.clamp(0.0, 1.0))
         };
-        let pdf = self.pdf(views, wi);
+        let cos_t = p.y;
+        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+        let (sin_p, cos_p) = (p.x * TAU).sin_cos();
+        let wi = Vec3::new(sin_t * cos_p, sin_t * sin_p, cos_t);
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let pdf = self.pdf_at(views, Vec2::new(p.x.min(0.999_999), p.y.min(0.999_999)));
         (pdf > 0.0).then_some((wi, pdf))
+    }
+
+    /// The mixture density at table point `p` = (φ/2π, cos θ) in [0, 1)².
+    #[inline]
+    fn pdf_at(&self, views: &Weights3, p: Vec2) -> f32 {
+        let table: f32 = views
+            .iter()
+            .filter(|&&(_, w)| w > 0.0)
+            .map(|&(v, w)| w * self.tables[v as usize].density(p))
+            .sum::<f32>()
+            / TAU;
+        UNIFORM_FRACTION / TAU + (1.0 - UNIFORM_FRACTION) * table
     }
 
     /// The density [`Self::sample`] draws local `wi` with, for view weights `views`.
@@ -93,13 +186,36 @@ impl BtfSampler {
             return 0.0;
         }
         let phi = wi.y.atan2(wi.x).rem_euclid(TAU);
-        let p = Vec2::new((phi / TAU).min(0.999_999), wi.z.min(0.999_999));
-        let table: f32 = views
-            .iter()
-            .filter(|&&(_, w)| w > 0.0)
-            .map(|&(v, w)| w * self.tables[v as usize].density(p))
-            .sum::<f32>()
-            / TAU;
-        UNIFORM_FRACTION / TAU + (1.0 - UNIFORM_FRACTION) * table
+        self.pdf_at(
+            views,
+            Vec2::new((phi / TAU).min(0.999_999), wi.z.min(0.999_999)),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The flattened table draws the same points and gives the same densities as the
+        /// distribution it copies, to the bit, for fresh random weights (zeros included).
+        #[test]
+        fn flat_table_matches_distribution_2d(
+            w in proptest::collection::vec(prop_oneof![Just(0.0f32), 0.0f32..5.0], COS_BINS * PHI_BINS),
+            us in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0), 64),
+        ) {
+            let d = Distribution2D::new(&w, PHI_BINS, COS_BINS);
+            let t = ViewTable::new(&d);
+            for &(a, b) in &us {
+                let u = Vec2::new(a, b);
+                let (p, _) = d.sample(u);
+                let q = t.sample(u);
+                prop_assert_eq!((p.x.to_bits(), p.y.to_bits()), (q.x.to_bits(), q.y.to_bits()));
+                prop_assert_eq!(d.density(u).to_bits(), t.density(u).to_bits());
+                prop_assert_eq!(d.density(p).to_bits(), t.density(p).to_bits());
+            }
+        }
     }
 }
