@@ -222,6 +222,10 @@ impl Grid {
 /// exactly despite rounding in the angle conversions.
 const SNAP: f32 = 1e-5;
 
+/// Score margin by which a rim edge's interior projection beats a vertex clamp (see `rim_weights`):
+/// a few ulps of a cosine near 1, far below any real difference between rim edges.
+const RIM_TIE: f32 = 1e-6;
+
 /// Interpolation weights over one [`DirectionSet`], with an O(1) lookup grid.
 #[derive(Debug, Clone)]
 pub struct DirectionInterpolator {
@@ -467,9 +471,15 @@ impl DirectionInterpolator {
     fn rim_weights(&self, p: Vec3) -> Weights3 {
         let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
         for &i in self.rim_grid.candidates(p) {
-            let (score, w) = rim_projection(&self.dirs, &self.rim[i as usize], p);
-            if score > best.0 {
-                best = (score, w);
+            let r = &self.rim[i as usize];
+            let (score, w, interior) = rim_projection(&self.dirs, r, p);
+            // Near the wedge of a shared rim vertex, an edge's interior projection and the other
+            // edge's clamp to that vertex differ in score by far less than f32 resolves, so a plain
+            // comparison flipped between them and the weights jumped by ~2e-3. The interior one is
+            // the true nearest point (never farther than the vertex): it wins such ties.
+            let key = if interior { score + RIM_TIE } else { score };
+            if key > best.0 {
+                best = (key, w);
             }
         }
         finish(best.1)
@@ -524,19 +534,20 @@ fn inside(t: &Tri, p: Vec3) -> Option<Weights3> {
         .then(|| finish([(t.v[0], w[0]), (t.v[1], w[1]), (t.v[2], w[2])]))
 }
 
-/// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights).
+/// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights, whether
+/// it lies inside the edge rather than at an end).
 #[inline]
-fn rim_projection(dirs: &[Vec3], r: &RimEdge, p: Vec3) -> (f32, Weights3) {
+fn rim_projection(dirs: &[Vec3], r: &RimEdge, p: Vec3) -> (f32, Weights3, bool) {
     let (a, b) = (dirs[r.a as usize], dirs[r.b as usize]);
     let q = p - r.m * r.m.dot(p);
     let wa = q.cross(b).dot(r.m);
     let wb = a.cross(q).dot(r.m);
     if wa >= 0.0 && wb >= 0.0 && wa + wb > 0.0 {
-        (q.length(), [(r.a, wa), (r.b, wb), (r.a, 0.0)])
+        (q.length(), [(r.a, wa), (r.b, wb), (r.a, 0.0)], true)
     } else if a.dot(p) >= b.dot(p) {
-        (a.dot(p), [(r.a, 1.0), (r.b, 0.0), (r.a, 0.0)])
+        (a.dot(p), [(r.a, 1.0), (r.b, 0.0), (r.a, 0.0)], false)
     } else {
-        (b.dot(p), [(r.b, 1.0), (r.a, 0.0), (r.b, 0.0)])
+        (b.dot(p), [(r.b, 1.0), (r.a, 0.0), (r.b, 0.0)], false)
     }
 }
 
@@ -838,6 +849,27 @@ mod tests {
         // Straight below a rim direction: that direction alone.
         let w = it.weights(dir(89.0, 30.0));
         assert_eq!(w[0], (set.index_of(75.0, 30.0).unwrap() as u32, 1.0));
+    }
+
+    /// Found by `delaunay_weights_are_continuous`: beside a rim vertex, an edge's interior
+    /// projection and the neighbouring edge's vertex clamp tied in f32 and the weights jumped.
+    #[test]
+    fn rim_weights_are_continuous_beside_a_rim_vertex() {
+        let set = DirectionSet::bonn();
+        let it = interp(0, Interpolation::Delaunay);
+        let mut worst = 0.0f32;
+        for a in 0..200 {
+            for b in 0..200 {
+                let (th, ph) = (84.0 + a as f32 * 1e-3, 359.57 + b as f32 * 1e-3);
+                let x = dense(&it.weights(dir(th, ph)), set.len());
+                for (dt, dp) in [(5e-4, 0.0), (0.0, 5e-4)] {
+                    let y = dense(&it.weights(dir(th + dt, ph + dp)), set.len());
+                    worst = worst.max(x.iter().zip(&y).map(|(p, q)| (p - q).abs()).sum());
+                }
+            }
+        }
+        // A 5e-4° step along a 15° rim edge moves its weights by ~1e-4.
+        assert!(worst < 5e-4, "jump {worst}");
     }
 
     #[test]
