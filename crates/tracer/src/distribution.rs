@@ -70,29 +70,13 @@ impl Distribution1D {
 
     /// The probability of choosing item `i`.
     pub fn pmf(&self, i: usize) -> f32 {
-        match (self.cdf.get(i), self.cdf.get(i + 1)) {
-            (Some(a), Some(b)) => b - a,
-            _ => 0.0,
-        }
+        cdf_pmf(&self.cdf, i)
     }
 
     /// Chooses an item for `u` in [0, 1); returns (index, probability, `u` re-scaled to [0, 1)
     /// within the chosen item so it can be reused).
     pub fn sample_discrete(&self, u: f32) -> (usize, f32, f32) {
-        let n = self.func.len();
-        // Largest i with cdf[i] <= u.
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= u)
-            .saturating_sub(1)
-            .min(n.saturating_sub(1));
-        let p = self.pmf(i);
-        let rest = if p > 0.0 {
-            ((u - self.cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
-        } else {
-            0.0
-        };
-        (i, p, rest)
+        cdf_sample(&self.cdf, u)
     }
 
     /// Samples the piecewise-constant density on [0, 1): returns (x, density at x, cell index).
@@ -105,13 +89,50 @@ impl Distribution1D {
 
     /// Density of [`Self::sample_continuous`] at `x` in [0, 1).
     pub fn density(&self, x: f32) -> f32 {
-        let n = self.func.len();
-        if n == 0 {
-            return 0.0;
-        }
-        let i = ((x * n as f32) as usize).min(n - 1);
-        self.pmf(i) * n as f32
+        cdf_density(&self.cdf, x)
     }
+}
+
+// The three operations below work on a bare CDF (n + 1 values from 0 to 1), so flattened copies of
+// distributions (the BTF sampler's per-view tables) share the arithmetic of `Distribution1D`
+// bit for bit instead of restating it.
+
+/// The probability of item `i` under `cdf` (0 outside it).
+#[inline(always)]
+pub(crate) fn cdf_pmf(cdf: &[f32], i: usize) -> f32 {
+    match (cdf.get(i), cdf.get(i + 1)) {
+        (Some(a), Some(b)) => b - a,
+        _ => 0.0,
+    }
+}
+
+/// [`Distribution1D::sample_discrete`] over `cdf`: (index, probability, `u` re-scaled within it).
+#[inline(always)]
+pub(crate) fn cdf_sample(cdf: &[f32], u: f32) -> (usize, f32, f32) {
+    let n = cdf.len().saturating_sub(1);
+    // Largest i with cdf[i] <= u.
+    let i = cdf
+        .partition_point(|&c| c <= u)
+        .saturating_sub(1)
+        .min(n.saturating_sub(1));
+    let p = cdf_pmf(cdf, i);
+    let rest = if p > 0.0 {
+        ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
+    } else {
+        0.0
+    };
+    (i, p, rest)
+}
+
+/// [`Distribution1D::density`] over `cdf`, at `x` in [0, 1).
+#[inline(always)]
+pub(crate) fn cdf_density(cdf: &[f32], x: f32) -> f32 {
+    let n = cdf.len().saturating_sub(1);
+    if n == 0 {
+        return 0.0;
+    }
+    let i = ((x * n as f32) as usize).min(n - 1);
+    cdf_pmf(cdf, i) * n as f32
 }
 
 /// A piecewise-constant density on [0, 1)² over a `width × height` grid of weights (row-major,

@@ -1,7 +1,7 @@
 //! Importance sampling of ω_i for a measured BTF (see the module docs of [`super`]).
 
 use crate::bsdf::luminance;
-use crate::distribution::Distribution2D;
+use crate::distribution::{Distribution2D, cdf_density, cdf_sample};
 use btf::{Btf, SliceMeans, Weights3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::TAU;
@@ -67,33 +67,15 @@ impl ViewTable {
     #[inline]
     fn density(&self, p: Vec2) -> f32 {
         let row = ((p.y * COS_BINS as f32) as usize).min(COS_BINS - 1);
-        density(self.marginal(), p.y) * density(self.row(row), p.x)
+        cdf_density(self.marginal(), p.y) * cdf_density(self.row(row), p.x)
     }
 }
 
-/// `Distribution1D::sample_continuous` over a CDF of n + 1 values: (x, cell).
+/// [`crate::distribution::Distribution1D::sample_continuous`] over a CDF of n + 1 values: (x, cell).
 #[inline(always)]
 fn sample_continuous(cdf: &[f32], u: f32) -> (f32, usize) {
-    let n = cdf.len() - 1;
-    let i = cdf
-        .partition_point(|&c| c <= u)
-        .saturating_sub(1)
-        .min(n.saturating_sub(1));
-    let p = cdf[i + 1] - cdf[i];
-    let rest = if p > 0.0 {
-        ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
-    } else {
-        0.0
-    };
-    ((i as f32 + rest) / n as f32, i)
-}
-
-/// `Distribution1D::density` over a CDF of n + 1 values.
-#[inline(always)]
-fn density(cdf: &[f32], x: f32) -> f32 {
-    let n = cdf.len() - 1;
-    let i = ((x * n as f32) as usize).min(n - 1);
-    (cdf[i + 1] - cdf[i]) * n as f32
+    let (i, _, rest) = cdf_sample(cdf, u);
+    ((i as f32 + rest) / (cdf.len() - 1) as f32, i)
 }
 
 impl BtfSampler {
