@@ -283,7 +283,12 @@ fn cpu_report(
     };
     let mut accel = Accel::build(tris);
     let mut first: Option<[f64; 4]> = None;
-    for kernel in [Kernel::Baseline, Kernel::ObvhsV3, Kernel::Wide8V3] {
+    for kernel in [
+        Kernel::Baseline,
+        Kernel::ObvhsV3,
+        Kernel::Wide8V3,
+        Kernel::Wide8LeafV3,
+    ] {
         accel.set_kernel(kernel);
         if accel.kernel() != kernel {
             continue;

@@ -54,19 +54,39 @@ pub enum Kernel {
     /// obvhs' traversal order with our node test: all eight children of a CWBVH node in one
     /// AVX2 slab test (x86-64-v3 only).
     Wide8V3,
+    /// [`Kernel::Wide8V3`] with the triangles a node's leaves reach tested eight at a time
+    /// (SoA blocks in BVH order, `wide8::leaf_closest`) instead of one by one (x86-64-v3 only).
+    Wide8LeafV3,
+    /// No hierarchy: every triangle tested, eight at a time (the leaf test of
+    /// [`Kernel::Wide8LeafV3`] over all blocks; x86-64-v3 only). The default for scenes of at most
+    /// 64 triangles, where traversal costs more than the tests it saves. The same hits as the
+    /// other kernels except where two triangles report exactly the same t (a point on an edge
+    /// they share), where the lowest BVH index wins instead of the first in traversal order.
+    Flat8V3,
 }
 
 impl Kernel {
     /// The fastest kernel this CPU runs, unless `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline
-    /// (or `BTF_TRACE_KERNEL` = `baseline` | `obvhs-v3` | `wide8-v3` names one, for measuring).
+    /// (or `BTF_TRACE_KERNEL` = `baseline` | `obvhs-v3` | `wide8-v3` | `wide8-leaf-v3` names one,
+    /// for measuring).
     pub fn detect() -> Kernel {
+        Kernel::detect_for(usize::MAX)
+    }
+
+    /// [`Kernel::detect`] for a scene of `triangles` triangles: [`Kernel::Flat8V3`] when there are
+    /// at most 64 (and `BTF_TRACE_KERNEL` = `flat8-v3` names it for any size).
+    pub fn detect_for(triangles: usize) -> Kernel {
         if !has_x86_v3() || std::env::var_os("BTF_TRACE_NO_SIMD_DISPATCH").is_some() {
             return Kernel::Baseline;
         }
         match std::env::var("BTF_TRACE_KERNEL").as_deref() {
             Ok("baseline") => Kernel::Baseline,
             Ok("obvhs-v3") => Kernel::ObvhsV3,
-            _ => Kernel::Wide8V3,
+            Ok("wide8-v3") => Kernel::Wide8V3,
+            Ok("wide8-leaf-v3") => Kernel::Wide8LeafV3,
+            Ok("flat8-v3") => Kernel::Flat8V3,
+            _ if triangles <= crate::wide8::FLAT_MAX => Kernel::Flat8V3,
+            _ => Kernel::Wide8LeafV3,
         }
     }
 }
@@ -75,6 +95,8 @@ impl Kernel {
 pub struct Accel {
     bvh: Option<CwBvh>,
     tris: Vec<RtTriangle>,
+    /// `tris` eight to a block in SoA form, for [`Kernel::Wide8LeafV3`].
+    blocks: Vec<crate::wide8::TriBlock>,
     /// `input_index[k]` = input-order index of `tris[k]`.
     input_index: Vec<u32>,
     kernel: Kernel,
@@ -96,6 +118,7 @@ impl Accel {
             return Accel {
                 bvh: None,
                 tris: Vec::new(),
+                blocks: Vec::new(),
                 input_index: Vec::new(),
                 kernel: Kernel::Baseline,
             };
@@ -118,7 +141,7 @@ impl Accel {
 
     /// The accelerator over a CWBVH built from `ob` (see [`crate::refit`]).
     pub(crate) fn from_cwbvh(bvh: CwBvh, ob: &[ObTriangle]) -> Accel {
-        let tris = bvh
+        let tris: Vec<RtTriangle> = bvh
             .primitive_indices
             .iter()
             .map(|&i| RtTriangle::from(&ob[i as usize]))
@@ -126,9 +149,10 @@ impl Accel {
         let input_index = bvh.primitive_indices.clone();
         Accel {
             bvh: Some(bvh),
+            blocks: crate::wide8::tri_blocks(&tris),
+            kernel: Kernel::detect_for(tris.len()),
             tris,
             input_index,
-            kernel: Kernel::detect(),
         }
     }
 
@@ -176,9 +200,12 @@ impl Accel {
             self.kernel,
             closest_v3,
             closest_wide8,
+            closest_wide8_leaf,
+            closest_flat8,
             closest_generic,
             bvh,
             &self.tris,
+            &self.blocks,
             ray
         );
         let (k, t) = found?;
@@ -202,9 +229,12 @@ impl Accel {
                     self.kernel,
                     occluded_v3,
                     occluded_wide8,
+                    occluded_wide8_leaf,
+                    occluded_flat8,
                     occluded_generic,
                     bvh,
                     &self.tris,
+                    &self.blocks,
                     ray
                 )
             }
@@ -215,21 +245,25 @@ impl Accel {
 /// Calls the kernel's function: an x86-64-v3 (AVX2, FMA, BMI, LZCNT) build only when the CPU has
 /// those features (checked when the kernel is chosen), else the baseline build.
 macro_rules! dispatch {
-    ($kernel:expr, $v3:ident, $wide8:ident, $base:ident, $($arg:expr),*) => {{
+    ($kernel:expr, $v3:ident, $wide8:ident, $leaf:ident, $flat:ident, $base:ident, $bvh:expr,
+     $tris:expr,
+     $blocks:expr, $ray:expr) => {{
         #[cfg(target_arch = "x86_64")]
         {
             match $kernel {
                 // SAFETY: the v3 kernels are chosen only when the CPU reported every feature
                 // they enable (`Kernel::detect`, `Accel::set_kernel`).
-                Kernel::Wide8V3 => unsafe { $wide8($($arg),*) },
-                Kernel::ObvhsV3 => unsafe { $v3($($arg),*) },
-                Kernel::Baseline => $base($($arg),*),
+                Kernel::Wide8LeafV3 => unsafe { $leaf($bvh, $blocks, $ray) },
+                Kernel::Flat8V3 => unsafe { $flat($blocks, $tris.len(), $ray) },
+                Kernel::Wide8V3 => unsafe { $wide8($bvh, $tris, $ray) },
+                Kernel::ObvhsV3 => unsafe { $v3($bvh, $tris, $ray) },
+                Kernel::Baseline => $base($bvh, $tris, $ray),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = $kernel;
-            $base($($arg),*)
+            let _ = ($kernel, $blocks);
+            $base($bvh, $tris, $ray)
         }
     }};
 }
@@ -328,6 +362,87 @@ fn closest_wide8(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> Option<(u32, f32
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
 fn occluded_wide8(bvh: &CwBvh, tris: &[RtTriangle], ray: Ray) -> bool {
     occluded_body::<crate::wide8::Wide8NodeTest>(bvh, tris, ray)
+}
+
+/// Closest-hit traversal as [`closest_body`] with the 8-wide node test, each node's leaf
+/// triangles tested together (`wide8::leaf_closest`, which keeps the scalar loop's order and
+/// ties, so the same triangle and t bits come out).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn closest_wide8_leaf(
+    bvh: &CwBvh,
+    blocks: &[crate::wide8::TriBlock],
+    ray: Ray,
+) -> Option<(u32, f32)> {
+    use crate::wide8::{Wide8NodeTest, leaf_closest};
+    let mut traverse_ray = ray;
+    let mut state = bvh.new_traversal(ray.direction);
+    let mut node;
+    let mut hit = u32::MAX;
+    let mut test = Wide8NodeTest::new(&ray);
+    obvhs::traverse!(
+        bvh,
+        node,
+        state,
+        test.hits(node, &traverse_ray, state.oct_inv4),
+        {
+            // The macro took the group's highest triangle off; test it with the rest at once.
+            let bits =
+                state.primitive_group.y | (1u32 << (state.primitive_id - state.primitive_group.x));
+            state.primitive_group.y = 0;
+            // SAFETY: AVX2 is enabled in this function.
+            unsafe {
+                leaf_closest(
+                    blocks,
+                    state.primitive_group.x,
+                    bits,
+                    &mut traverse_ray,
+                    &mut hit,
+                )
+            };
+        }
+    );
+    (hit != u32::MAX).then_some((hit, traverse_ray.tmax))
+}
+
+/// Any-hit traversal as [`occluded_body`] with the 8-wide node test and leaf test.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn occluded_wide8_leaf(bvh: &CwBvh, blocks: &[crate::wide8::TriBlock], ray: Ray) -> bool {
+    use crate::wide8::{Wide8NodeTest, leaf_occluded};
+    let mut state = bvh.new_traversal(ray.direction);
+    let mut node;
+    let mut occluded = false;
+    let mut test = Wide8NodeTest::new(&ray);
+    'outer: {
+        obvhs::traverse!(bvh, node, state, test.hits(node, &ray, state.oct_inv4), {
+            let bits =
+                state.primitive_group.y | (1u32 << (state.primitive_id - state.primitive_group.x));
+            state.primitive_group.y = 0;
+            // SAFETY: AVX2 is enabled in this function.
+            if unsafe { leaf_occluded(blocks, state.primitive_group.x, bits, &ray) } {
+                occluded = true;
+                break 'outer;
+            }
+        });
+    }
+    occluded
+}
+
+/// Closest hit over all triangles, no hierarchy ([`Kernel::Flat8V3`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn closest_flat8(blocks: &[crate::wide8::TriBlock], n: usize, ray: Ray) -> Option<(u32, f32)> {
+    // SAFETY: AVX2 is enabled in this function.
+    unsafe { crate::wide8::flat_closest(blocks, n, ray) }
+}
+
+/// Any hit over all triangles, no hierarchy ([`Kernel::Flat8V3`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn occluded_flat8(blocks: &[crate::wide8::TriBlock], n: usize, ray: Ray) -> bool {
+    // SAFETY: AVX2 is enabled in this function.
+    unsafe { crate::wide8::flat_occluded(blocks, n, &ray) }
 }
 
 /// A CWBVH node test: which children of a node the ray enters, as the hit mask obvhs'
@@ -432,7 +547,14 @@ mod tests {
                 [c + r3() * 0.2, c + r3() * 0.2, c + r3() * 0.2]
             })
             .collect();
-        let mut accels = [Kernel::Baseline, Kernel::ObvhsV3, Kernel::Wide8V3].map(|k| {
+        let mut accels = [
+            Kernel::Baseline,
+            Kernel::ObvhsV3,
+            Kernel::Wide8V3,
+            Kernel::Wide8LeafV3,
+            Kernel::Flat8V3,
+        ]
+        .map(|k| {
             let mut a = Accel::build(&tris);
             a.set_kernel(k);
             a
@@ -476,6 +598,83 @@ mod tests {
             }
         }
         assert!(hits > 200, "too few hits to mean anything: {hits}");
+    }
+
+    /// Exact ties: a grid of unit quads (two triangles each) in a plane, rays aimed at points on
+    /// the quads' diagonals and edges, where two or more triangles report the same t. Every
+    /// kernel that traverses the BVH must pick the same triangle as the baseline's one-by-one
+    /// loop; the flat kernel must find the same t (of a triangle through the same point).
+    #[test]
+    fn all_kernels_break_ties_alike() {
+        let n = 6;
+        let mut tris = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (x, z) = (i as f32, j as f32);
+                let p = [
+                    Vec3::new(x, 0.0, z),
+                    Vec3::new(x + 1.0, 0.0, z),
+                    Vec3::new(x + 1.0, 0.0, z + 1.0),
+                    Vec3::new(x, 0.0, z + 1.0),
+                ];
+                tris.push([p[0], p[2], p[1]]);
+                tris.push([p[0], p[3], p[2]]);
+            }
+        }
+        let kernels = [
+            Kernel::Baseline,
+            Kernel::ObvhsV3,
+            Kernel::Wide8V3,
+            Kernel::Wide8LeafV3,
+        ];
+        let accels = kernels.map(|k| {
+            let mut a = Accel::build(&tris);
+            a.set_kernel(k);
+            a
+        });
+        let mut flat = Accel::build(&tris);
+        flat.set_kernel(Kernel::Flat8V3);
+        let mut s = Sampler::new(5, 0, 0);
+        for k in 0..4000 {
+            // A point on a diagonal (x − ⌊x⌋ = z − ⌊z⌋), a quad edge or a vertex.
+            let (i, j) = ((k % n) as f32, ((k / n) % n) as f32);
+            let f = (s.next_u32() % 9) as f32 / 8.0;
+            let target = match k % 3 {
+                0 => Vec3::new(i + f, 0.0, j + f),
+                1 => Vec3::new(i + f, 0.0, j),
+                _ => Vec3::new(i, 0.0, j),
+            };
+            let o = Vec3::new(
+                s.next_f32() * n as f32,
+                1.0 + 4.0 * s.next_f32(),
+                s.next_f32() * n as f32,
+            );
+            let d = (target - o).normalize();
+            let want = accels[0].closest(o, d, 0.0, f32::INFINITY);
+            let flat = flat.closest(o, d, 0.0, f32::INFINITY);
+            // The BVH's boxes may cull a ray through exactly the boundary between two nodes
+            // (a crack at a shared edge) where testing every triangle finds the hit: where the
+            // BVH finds one, the flat test finds the same t.
+            if want.is_some() {
+                assert_eq!(flat.map(|h| h.t.to_bits()), want.map(|h| h.t.to_bits()));
+            }
+            if let (Some(f), Some(w)) = (flat, want) {
+                let p = |h: Hit| {
+                    let t = tris[h.triangle as usize];
+                    t[0] * (1.0 - h.bary.x - h.bary.y) + t[1] * h.bary.x + t[2] * h.bary.y
+                };
+                assert!((p(f) - p(w)).length() < 1e-5);
+            }
+            for a in &accels[1..] {
+                let got = a.closest(o, d, 0.0, f32::INFINITY);
+                assert_eq!(
+                    got.map(|h| (h.triangle, h.t.to_bits())),
+                    want.map(|h| (h.triangle, h.t.to_bits())),
+                    "{:?}",
+                    a.kernel()
+                );
+            }
+        }
     }
 
     #[test]
