@@ -382,6 +382,12 @@ impl Bsdf<'_> {
         })
     }
 
+    /// True when sampling ignores its lobe-choice number (`uc` of [`Bsdf::sample`]).
+    #[inline]
+    pub fn is_single_lobe(&self) -> bool {
+        matches!(self.model, BsdfModel::Lambert(_))
+    }
+
     /// Starts loading what evaluating (`wo`, `wi`) will read ([`Bxdf::prefetch`]), so that its
     /// memory latency overlaps the caller's next step, e.g. the shadow ray towards `wi`.
     /// A no-op for analytic models; never changes a value.

@@ -219,8 +219,16 @@ impl Integrator<'_> {
 
             // Continue the path by sampling the BSDF.
             let u_bsdf = sampler.next_2d();
-            // Lobe choice and roulette as one point: one draw instead of two.
-            let glam::Vec2 { x: u_lobe, y: u_rr } = sampler.next_2d();
+            // Lobe choice and roulette as one point: one draw instead of two. A Lambertian BSDF
+            // has one lobe, and before the roulette starts nothing reads u_rr: then the point is
+            // skipped, not computed (the dimensions after it, and so the image, are the same).
+            let glam::Vec2 { x: u_lobe, y: u_rr } =
+                if depth + 1 < self.rr_depth && bsdf.is_single_lobe() {
+                    sampler.skip_2d();
+                    glam::Vec2::ZERO
+                } else {
+                    sampler.next_2d()
+                };
             if visibility_first && depth + 1 < self.rr_depth {
                 // No roulette at the next depth, so nothing needs the value before the ray is
                 // traced: trace it while the BSDF's slices load (the same value, applied after).

@@ -130,6 +130,17 @@ impl PixelSampler {
             PixelSampler::ZSobol(s) => s.next_2d(),
         }
     }
+
+    /// Moves past the point [`PixelSampler::next_2d`] would return without working it out: the
+    /// numbers drawn afterwards are the same as after a `next_2d` (for a draw the caller turns
+    /// out not to need, keeping the dimensions of all paths aligned).
+    #[inline]
+    pub fn skip_2d(&mut self) {
+        match self {
+            PixelSampler::Independent(s) => s.skip(2),
+            PixelSampler::ZSobol(s) => s.skip(2),
+        }
+    }
 }
 
 pub(crate) use roller::hash::mix64;
@@ -169,6 +180,15 @@ impl Sampler {
         xorshifted.rotate_right(rot)
     }
 
+    /// Moves the stream past `n` numbers without producing them (the state steps as `n` calls
+    /// of [`Sampler::next_u32`] would step it).
+    #[inline]
+    pub fn skip(&mut self, n: u32) {
+        for _ in 0..n {
+            self.state = self.state.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
+        }
+    }
+
     /// A uniform number in [0, 1) (24 bits, so 1.0 is never returned).
     #[inline]
     pub fn next_f32(&mut self) -> f32 {
@@ -200,6 +220,27 @@ mod tests {
         assert_eq!(va, vb);
         assert_ne!(va, vc);
         assert_ne!(va, vd);
+    }
+
+    #[test]
+    fn skipping_equals_drawing() {
+        for kind in [SamplerKind::Independent, SamplerKind::ZSobol] {
+            let setup = SamplerSetup::new(kind, 3, 64, 64, 16);
+            for (dims_before, pix) in [(0u32, 5u32), (3, 17), (30, 40), (31, 2), (40, 63)] {
+                let mut a = setup.sampler(pix, pix / 2, 64, pix % 16);
+                let mut b = a.clone();
+                for _ in 0..dims_before {
+                    a.next_f32();
+                    b.next_f32();
+                }
+                a.next_2d();
+                b.skip_2d();
+                for _ in 0..8 {
+                    assert_eq!(a.next_2d(), b.next_2d(), "{kind:?} after {dims_before}");
+                    assert_eq!(a.next_uniform_u32(), b.next_uniform_u32());
+                }
+            }
+        }
     }
 
     #[test]

@@ -367,6 +367,12 @@ impl ZSobolSampler {
         Vec2::new(to_f32(x), to_f32(y))
     }
 
+    /// Moves past `n` dimensions without working them out.
+    #[inline]
+    pub fn skip(&mut self, n: u32) {
+        self.dimension += n;
+    }
+
     /// 32 bits for uses that need an integer (stochastic choices made elsewhere): a hash of the
     /// sample and the dimension, not a Sobol value.
     #[inline]
