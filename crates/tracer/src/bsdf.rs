@@ -388,6 +388,20 @@ impl Bsdf<'_> {
         matches!(self.model, BsdfModel::Lambert(_))
     }
 
+    /// [`Bsdf::sample`] with the sample's weight f / pdf, the factor the path throughput takes.
+    /// For a Lambertian model that is its albedo exactly (f = albedo·cos θ/π over pdf = cos θ/π),
+    /// taken as it is instead of dividing (which rounds it by up to an ulp): the same estimator
+    /// without two divisions on the path's dependency chain.
+    #[inline]
+    pub fn sample_weighted(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<(BsdfSample, Vec3)> {
+        let s = self.sample(wo, u, uc)?;
+        let weight = match &self.model {
+            BsdfModel::Lambert(l) => l.albedo,
+            _ => s.f / s.pdf,
+        };
+        Some((s, weight))
+    }
+
     /// Starts loading what evaluating (`wo`, `wi`) will read ([`Bxdf::prefetch`]), so that its
     /// memory latency overlaps the caller's next step, e.g. the shadow ray towards `wi`.
     /// A no-op for analytic models; never changes a value.

@@ -242,10 +242,10 @@ impl Integrator<'_> {
                 pending = Some((bsdf, s));
                 continue;
             }
-            let Some(bs) = bsdf.sample(wo, u_bsdf, u_lobe) else {
+            let Some((bs, weight)) = bsdf.sample_weighted(wo, u_bsdf, u_lobe) else {
                 break;
             };
-            beta *= bs.f / bs.pdf;
+            beta *= weight;
             prev_pdf = bs.pdf;
             depth += 1;
             if depth >= self.rr_depth {

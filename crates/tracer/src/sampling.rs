@@ -24,12 +24,26 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, PI / 4.0 * (o.y / o.x))
+    // θ = a in the first case and π/2 − a in the second, a in [−π/4, π/4], where
+    // (cos θ, sin θ) = (sin a, cos a): one short polynomial pair instead of libm's sincos.
+    if o.x.abs() > o.y.abs() {
+        let (s, c) = sin_cos_quarter(PI / 4.0 * (o.y / o.x));
+        Vec2::new(o.x * c, o.x * s)
     } else {
-        (o.y, PI / 2.0 - PI / 4.0 * (o.x / o.y))
-    };
-    Vec2::new(r * theta.cos(), r * theta.sin())
+        let (s, c) = sin_cos_quarter(PI / 4.0 * (o.x / o.y));
+        Vec2::new(o.y * s, o.y * c)
+    }
+}
+
+/// (sin a, cos a) for a in [−π/4, π/4]: Cephes' `sinf`/`cosf` minimax polynomials on that
+/// range (error below 2·10⁻⁷ absolute, a few ulp; test `quarter_sin_cos_is_accurate`), with no
+/// range reduction since the concentric map's angle never leaves it.
+#[inline]
+pub fn sin_cos_quarter(a: f32) -> (f32, f32) {
+    let z = a * a;
+    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * a + a;
+    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    (s, c)
 }
 
 /// Uniform direction on the unit sphere; pdf = 1 / (4π).
@@ -91,6 +105,45 @@ mod tests {
         }
         let mean = sum / (n * n) as f64;
         assert!((mean - 2.0 / 3.0).abs() < 1e-3, "{mean}");
+    }
+
+    #[test]
+    fn quarter_sin_cos_is_accurate() {
+        let n = 100_000;
+        let (mut es, mut ec) = (0.0f64, 0.0f64);
+        for i in 0..=n {
+            let a = (i as f64 / n as f64 * 2.0 - 1.0) * std::f64::consts::FRAC_PI_4;
+            let (s, c) = sin_cos_quarter(a as f32);
+            let a32 = a as f32 as f64;
+            es = es.max((s as f64 - a32.sin()).abs());
+            ec = ec.max((c as f64 - a32.cos()).abs());
+        }
+        assert!(es < 2e-7 && ec < 2e-7, "sin error {es:e}, cos error {ec:e}");
+    }
+
+    #[test]
+    fn concentric_disk_matches_the_trigonometric_map() {
+        // Shirley–Chiu with libm's sin and cos, in f64.
+        let exact = |u: Vec2| {
+            let (x, y) = (2.0 * u.x as f64 - 1.0, 2.0 * u.y as f64 - 1.0);
+            let q = std::f64::consts::FRAC_PI_4;
+            let (r, t) = if x.abs() > y.abs() {
+                (x, q * (y / x))
+            } else {
+                (y, 2.0 * q - q * (x / y))
+            };
+            (r * t.cos(), r * t.sin())
+        };
+        let mut s = crate::sampler::Sampler::new(9, 0, 0);
+        for _ in 0..100_000 {
+            let u = s.next_2d();
+            let d = concentric_disk(u);
+            let (x, y) = exact(u);
+            assert!(
+                (d.x as f64 - x).abs() < 5e-7 && (d.y as f64 - y).abs() < 5e-7,
+                "{u}"
+            );
+        }
     }
 
     #[test]
