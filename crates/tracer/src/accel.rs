@@ -8,9 +8,12 @@
 //!
 //! The traversal loop is obvhs' own (its exported `traverse!` macro: child order by ray octant,
 //! a stack of node groups). It runs with one of three node tests ([`Kernel`]): obvhs' SSE test
-//! in the x86-64 baseline build, the same compiled with AVX2/FMA/BMI/LZCNT, or — the default when
-//! the CPU has those features — our 8-wide AVX2 test (`wide8.rs`), chosen at run time (no global
-//! target-cpu flag). All three compute the same numbers, so images do not depend on the kernel.
+//! in the x86-64 baseline build, the same compiled with AVX2/FMA/BMI/LZCNT, or our 8-wide AVX2
+//! test (`wide8.rs`), chosen at run time (no global target-cpu flag); the default on CPUs with
+//! those features also tests a node's leaf triangles eight at a time, and scenes of at most 64
+//! triangles skip the hierarchy (every triangle tested, eight at a time). The BVH kernels compute
+//! the same numbers, so images do not depend on them; the flat test finds the same hits except
+//! at exact node boundaries, where the BVH's boxes can cull a hit ([`Kernel::Flat8V3`]).
 //! `BTF_TRACE_NO_SIMD_DISPATCH` forces the baseline, `BTF_TRACE_KERNEL` names a kernel, for
 //! measuring the difference.
 
