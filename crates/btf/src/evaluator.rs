@@ -9,14 +9,14 @@ use crate::BtfError;
 use crate::cache::{CacheStats, Guard, SliceCache, pin};
 use crate::convention::DatasetMap;
 use crate::dataset::{self, SliceSource};
-use crate::directions::{DirectionInterpolator, Interpolation, Weights3, combine};
+use crate::directions::{DirectionInterpolator, DirectionSet, Interpolation, Weights3, combine};
 use crate::factored::Factors;
 use crate::slice::{Encoding, Slice};
 use crate::ubo2014::Ubo2014File;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
 
 /// How to open a [`Btf`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,6 +83,28 @@ pub fn bilinear_taps(x: f32, y: f32, w: u32, h: u32) -> ([(u32, u32); 4], [f32; 
     )
 }
 
+/// The interpolator of `set` in `mode`, one per distinct set and mode among the datasets alive:
+/// a dataset whose lights and views are the same directions (Bonn's and the demo's are), and
+/// datasets measured on the same directions, share one. Building one (its two lookup grids)
+/// takes ~20 ms of CPU, which the demo paid four times at start-up, `--smooth` included; the
+/// weights are the same (the same interpolator of equal directions).
+fn interpolator(set: &DirectionSet, mode: Interpolation) -> Arc<DirectionInterpolator> {
+    type Registry = Vec<(DirectionSet, Interpolation, Weak<DirectionInterpolator>)>;
+    static ALIVE: Mutex<Registry> = Mutex::new(Vec::new());
+    let mut alive = ALIVE.lock().unwrap_or_else(|e| e.into_inner());
+    alive.retain(|(_, _, w)| w.strong_count() > 0);
+    if let Some(it) = alive
+        .iter()
+        .find(|(s, m, _)| *m == mode && s == set)
+        .and_then(|(_, _, w)| w.upgrade())
+    {
+        return it;
+    }
+    let it = Arc::new(DirectionInterpolator::new(set, mode));
+    alive.push((set.clone(), mode, Arc::downgrade(&it)));
+    it
+}
+
 /// Up to nine (light, view, weight) triples; the count says how many are in use.
 pub type SliceWeights9 = [(u32, u32, f32); 9];
 
@@ -100,8 +122,9 @@ enum Store {
 pub struct Btf {
     source: Arc<dyn SliceSource>,
     store: Store,
-    light: DirectionInterpolator,
-    view: DirectionInterpolator,
+    /// Shared with `view` and with other datasets of the same directions ([`interpolator`]).
+    light: Arc<DirectionInterpolator>,
+    view: Arc<DirectionInterpolator>,
     map: DatasetMap,
     width: u32,
     height: u32,
@@ -239,8 +262,8 @@ impl Btf {
 
     fn with_store(source: Arc<dyn SliceSource>, store: Store, opts: BtfOptions) -> Btf {
         Btf {
-            light: DirectionInterpolator::new(source.lights(), opts.interpolation),
-            view: DirectionInterpolator::new(source.views(), opts.interpolation),
+            light: interpolator(source.lights(), opts.interpolation),
+            view: interpolator(source.views(), opts.interpolation),
             map: source.convention().matrix(),
             width: source.width(),
             height: source.height(),
@@ -497,5 +520,43 @@ impl SliceMeans<'_> {
     #[inline]
     pub fn get(&self, light: u32, view: u32) -> Vec3 {
         self.table[light as usize * self.views + view as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Equal direction sets in the same mode share one interpolator while one is alive; another
+    /// mode or set gets its own, and one no dataset holds any more is not kept.
+    #[test]
+    fn equal_direction_sets_share_one_interpolator() {
+        let bonn = DirectionSet::bonn();
+        let a = interpolator(&bonn, Interpolation::Delaunay);
+        let b = interpolator(&DirectionSet::bonn(), Interpolation::Delaunay);
+        assert!(Arc::ptr_eq(&a, &b));
+        let near = interpolator(&bonn, Interpolation::Nearest3);
+        assert!(!Arc::ptr_eq(&a, &near));
+        let other = interpolator(
+            &DirectionSet::rings(&[(0, 1), (30, 6), (60, 12)]),
+            Interpolation::Delaunay,
+        );
+        assert!(!Arc::ptr_eq(&a, &other));
+        let weak = Arc::downgrade(&near);
+        drop(near);
+        assert!(
+            weak.upgrade().is_none(),
+            "the registry keeps no interpolator alive"
+        );
+        // The shared one gives the weights a fresh one gives, to the bit.
+        let fresh = DirectionInterpolator::new(&bonn, Interpolation::Delaunay);
+        for d in bonn
+            .directions()
+            .iter()
+            .chain(&[Vec3::new(0.3, -0.2, 0.93).normalize()])
+        {
+            let bits = |w: Weights3| w.map(|(i, x)| (i, x.to_bits()));
+            assert_eq!(bits(a.weights(*d)), bits(fresh.weights(*d)));
+        }
     }
 }
