@@ -15,7 +15,8 @@ tracing time it prints, BVH build excluded), wall clock, the fastest of --reps. 
 times come from renders at the issue's sizes (Cornell 512² and spheres 640×360, 64 spp), where
 start-up costs do not dominate, and the relMSE from renders at the bench's sizes and spp (where the
 cached reference is), averaged over --reps seeds: at equal samples the relMSE ratio does not
-depend on the image size. `--timing bench` times the bench-size renders instead.
+depend on the image size. `--timing bench` times the bench-size renders instead; `--clock cpu`
+compares CPU times (for a machine shared with other jobs).
 
 Prints per scene: time, relMSE and efficiency 1/(time x relMSE) of each, and the ratios
 btf-trace / Mitsuba. Skips cleanly (exit 0) when the `mitsuba` module is not importable
@@ -29,6 +30,7 @@ import json
 import math
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -204,6 +206,10 @@ def main():
     ap.add_argument("--reps", type=int, default=2, help="renders per renderer, scene and kind (fastest time, mean relMSE)")
     ap.add_argument("--only", choices=[c["name"] for c in CASES])
     ap.add_argument("--timing", choices=["full", "bench"], default="full")
+    ap.add_argument("--clock", choices=["wall", "cpu"], default="wall",
+                    help="cpu: CPU time of the render (Mitsuba: the process's, around mi.render; btf-trace: "
+                         "the child's, scene loading and BVH build included), which other jobs on a shared "
+                         "machine disturb much less than wall time")
     args = ap.parse_args()
     if "DRJIT_LIBLLVM_PATH" not in os.environ:
         found = []
@@ -230,7 +236,8 @@ def main():
         return 2
     print("mitsuba %s llvm_ad_rgb, relMSE at the bench's sizes and %d spp (mean of %d seeds), times at %s sizes; btf-trace %s"
           % (mi.__version__, args.spp, args.reps, "the issue's" if args.timing == "full" else "the bench's", args.bin))
-    print("%-8s %-22s %8s %9s %9s" % ("scene", "renderer", "time s", "relMSE", "1/(t·e)"))
+    print("%-8s %-22s %8s %9s %9s" % ("scene", "renderer", "cpu s" if args.clock == "cpu" else "time s", "relMSE",
+                                       "1/(t·e)"))
     tmp = tempfile.mkdtemp(prefix="btf-mitsuba-")
     for case in CASES:
         if args.only and case["name"] != args.only:
@@ -250,9 +257,10 @@ def main():
             np.array(mi.render(scene, spp=spp, seed=1000))
             out = []
             for seed in range(seeds):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 img = np.array(mi.render(scene, spp=spp, seed=seed))
-                out.append((time.perf_counter() - t0, img))
+                t = time.perf_counter() - t0 if args.clock == "wall" else time.process_time() - c0
+                out.append((t, img))
             return out
 
         def ours(sampler, rw, rh, spp, seeds):
@@ -262,11 +270,14 @@ def main():
                 cmd = [args.bin, case["gltf"], "--width", str(rw), "--height", str(rh), "--spp", str(spp),
                        "--max-depth", str(depth), "--threads", "2", "--seed", str(seed + 1),
                        "--sampler", sampler, "--progress", "none", "-o", exr]
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 res = subprocess.run(cmd, capture_output=True, text=True)
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 if res.returncode != 0:
                     raise RuntimeError("%s failed: %s" % (" ".join(cmd), res.stderr.strip()))
                 m = re.search(r" in ([0-9.]+) s \(", res.stderr + res.stdout)
-                out.append((float(m.group(1)), np.array(mi.Bitmap(exr))))
+                cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+                out.append((float(m.group(1)) if args.clock == "wall" else cpu, np.array(mi.Bitmap(exr))))
             return out
 
         renderers = [("mitsuba path indep", mitsuba)]
