@@ -191,6 +191,36 @@ unsafe fn block_test(block: &TriBlock, ray: &Ray) -> (__m256, u32) {
     }
 }
 
+/// `t` with the lanes not set in `valid` made +inf, and its minimum broadcast to every lane.
+///
+/// Must only run inside an x86-64-v3 (`avx2`) function.
+#[inline(always)]
+unsafe fn nearest_lane(t: __m256, valid: u32) -> (__m256, __m256) {
+    // SAFETY: AVX2 per the contract.
+    unsafe {
+        // Lane j's mask bit moved to its sign bit, which is what blendv reads.
+        let lane_mask = _mm256_castsi256_ps(_mm256_sllv_epi32(
+            _mm256_set1_epi32(valid as i32),
+            _mm256_setr_epi32(31, 30, 29, 28, 27, 26, 25, 24),
+        ));
+        let t = _mm256_blendv_ps(_mm256_set1_ps(f32::INFINITY), t, lane_mask);
+        let m = _mm256_min_ps(t, _mm256_permute2f128_ps::<1>(t, t));
+        let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+        let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+        (t, m)
+    }
+}
+
+/// The lanes of block `b` that hold one of the `n` triangles (the last block may be partial).
+#[inline(always)]
+fn live_lanes(b: usize, n: usize) -> u32 {
+    if (b + 1) * 8 <= n {
+        0xff
+    } else {
+        (1u32 << (n - b * 8)) - 1
+    }
+}
+
 /// Where a node's leaf triangles (`base + i` for each set bit i of `bits`, 24 bits) fall in the
 /// blocks: the first block's index, and a mask whose bit 8k + j is lane j of that block + k.
 #[inline(always)]
@@ -226,16 +256,7 @@ pub(crate) unsafe fn leaf_closest(
             if valid == 0 {
                 continue;
             }
-            let inf = _mm256_set1_ps(f32::INFINITY);
-            let lane_mask = _mm256_castsi256_ps(_mm256_sllv_epi32(
-                _mm256_set1_epi32(valid as i32),
-                _mm256_setr_epi32(31, 30, 29, 28, 27, 26, 25, 24),
-            ));
-            // Lanes not hit (sign bit of their mask clear) become +inf.
-            let t = _mm256_blendv_ps(inf, t, lane_mask);
-            let m = _mm256_min_ps(t, _mm256_permute2f128_ps::<1>(t, t));
-            let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
-            let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+            let (t, m) = nearest_lane(t, valid);
             let t_min = _mm256_cvtss_f32(m);
             if t_min < ray.tmax {
                 let at_min = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(t, m)) as u32 & valid;
@@ -284,11 +305,7 @@ pub(crate) unsafe fn flat_closest(blocks: &[TriBlock], n: usize, ray: Ray) -> Op
     let mut ray = ray;
     let mut hit = u32::MAX;
     for (b, block) in blocks.iter().enumerate() {
-        let live = if (b + 1) * 8 <= n {
-            0xff
-        } else {
-            (1u32 << (n - b * 8)) - 1
-        };
+        let live = live_lanes(b, n);
         // SAFETY: AVX2 per the contract.
         unsafe {
             let (t, valid) = block_test(block, &ray);
@@ -296,14 +313,7 @@ pub(crate) unsafe fn flat_closest(blocks: &[TriBlock], n: usize, ray: Ray) -> Op
             if valid == 0 {
                 continue;
             }
-            let lane_mask = _mm256_castsi256_ps(_mm256_sllv_epi32(
-                _mm256_set1_epi32(valid as i32),
-                _mm256_setr_epi32(31, 30, 29, 28, 27, 26, 25, 24),
-            ));
-            let t = _mm256_blendv_ps(_mm256_set1_ps(f32::INFINITY), t, lane_mask);
-            let m = _mm256_min_ps(t, _mm256_permute2f128_ps::<1>(t, t));
-            let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
-            let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+            let (t, m) = nearest_lane(t, valid);
             let t_min = _mm256_cvtss_f32(m);
             if t_min < ray.tmax {
                 let at_min = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(t, m)) as u32 & valid;
@@ -321,11 +331,7 @@ pub(crate) unsafe fn flat_closest(blocks: &[TriBlock], n: usize, ray: Ray) -> Op
 #[inline(always)]
 pub(crate) unsafe fn flat_occluded(blocks: &[TriBlock], n: usize, ray: &Ray) -> bool {
     for (b, block) in blocks.iter().enumerate() {
-        let live = if (b + 1) * 8 <= n {
-            0xff
-        } else {
-            (1u32 << (n - b * 8)) - 1
-        };
+        let live = live_lanes(b, n);
         // SAFETY: AVX2 per the contract.
         unsafe {
             let (t, valid) = block_test(block, ray);
