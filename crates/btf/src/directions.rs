@@ -173,6 +173,8 @@ struct Grid {
     /// a 2-byte table small enough to stay in L1, so that the usual query — answered by the cell's
     /// first triangle — reads neither `ranges` nor `items`, whose cache misses dominated the lookup.
     first: Vec<u16>,
+    /// n / 2, for [`Grid::cell`].
+    half: f32,
 }
 
 /// [`Grid::first`] of a cell whose list is empty or whose first item exceeds `u16`.
@@ -195,15 +197,19 @@ impl Grid {
             ranges,
             items,
             first,
+            half: n as f32 * 0.5,
         }
     }
 
     #[inline]
     fn cell(&self, p: Vec3) -> usize {
-        let f = self.n as f32 * 0.5;
-        let cx = (((p.x + 1.0) * f) as usize).min(self.n - 1);
-        let cy = (((p.y + 1.0) * f) as usize).min(self.n - 1);
-        cy * self.n + cx
+        // Through i32, not usize: the same cell for every input (both casts truncate and
+        // saturate, NaN gives 0, and the clamp maps what lies outside to the edge cells),
+        // without the unsigned 64-bit conversion's branches.
+        let last = self.n as i32 - 1;
+        let cx = (((p.x + 1.0) * self.half) as i32).clamp(0, last);
+        let cy = (((p.y + 1.0) * self.half) as i32).clamp(0, last);
+        cy as usize * self.n + cx as usize
     }
 
     #[inline]
@@ -759,6 +765,21 @@ mod tests {
     }
 
     proptest! {
+        /// The grid cell through i32 is the cell the usize casts gave, for any coordinates
+        /// (beyond the disc, infinite and NaN included).
+        #[test]
+        fn grid_cell_as_through_usize(
+            x in prop_oneof![-2.0f32..2.0, any::<f32>()],
+            y in prop_oneof![-2.0f32..2.0, any::<f32>()],
+        ) {
+            let g = &interp(0, Interpolation::Delaunay).grid;
+            let p = Vec3::new(x, y, 0.5);
+            let f = g.n as f32 * 0.5;
+            let cx = (((p.x + 1.0) * f) as usize).min(g.n - 1);
+            let cy = (((p.y + 1.0) * f) as usize).min(g.n - 1);
+            prop_assert_eq!(g.cell(p), cy * g.n + cx);
+        }
+
         #[test]
         fn weights_nonnegative_sum_to_one(th in 0.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3, near in any::<bool>()) {
             let set = &sets()[k];

@@ -421,6 +421,25 @@ impl Btf {
         }
     }
 
+    /// [`Btf::eval_taps`] for the pairs [`combine`] makes of light and view weights: the same
+    /// value to the bit, and for factored data without making the pairs.
+    #[inline]
+    pub fn eval_weights(
+        &self,
+        lights: &Weights3,
+        views: &Weights3,
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+    ) -> Result<Vec3, BtfError> {
+        match &self.store {
+            Store::Slices(_) => {
+                let (pairs, n) = combine(lights, views);
+                self.eval_taps(&pairs[..n], texels, b)
+            }
+            Store::Factors(f) => Ok(f.eval_weights(lights, views, texels, b)),
+        }
+    }
+
     /// B(x, ω_i, ω_o) at continuous source texel coordinates (x, y): [`pin`], [`Btf::prepare`], bilinear. Zero below
     /// the horizon. The value includes cos θ_i (DESIGN.md §3).
     #[inline]

@@ -18,6 +18,7 @@ mod kernel;
 #[cfg(test)]
 mod tests;
 
+use crate::directions::{Weights3, combine};
 use crate::ubo2014::color::ColorModel;
 use glam::Vec3;
 pub(crate) use kernel::Kernels;
@@ -176,6 +177,26 @@ impl Factors {
             self.finish_linear(c, wsum, b)
         } else {
             (self.kernels.decoded)(self, pairs, texels, b)
+        }
+    }
+
+    /// [`Factors::eval`] for the (light, view) pairs [`crate::directions::combine`] makes of
+    /// `lights` × `views`, without making them: the same value to the bit (the same pairs, in
+    /// the same order, through the same kernel), for callers that hold the two weight sets.
+    #[inline]
+    pub fn eval_weights(
+        &self,
+        lights: &Weights3,
+        views: &Weights3,
+        texels: &[(u32, u32); 4],
+        b: &[f32; 4],
+    ) -> Vec3 {
+        if self.model.is_linear() {
+            let (c, wsum) = (self.kernels.linear_weights)(self, lights, views, texels, b);
+            self.finish_linear(c, wsum, b)
+        } else {
+            let (pairs, n) = combine(lights, views);
+            (self.kernels.decoded)(self, &pairs[..n], texels, b)
         }
     }
 

@@ -254,3 +254,31 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    /// Evaluating from light and view weights gives what evaluating the pairs `combine` makes of
+    /// them gives, to the bit, in every kernel (zero weights included, as the interpolators
+    /// give them).
+    #[test]
+    fn weights_entry_equals_combined_pairs(
+        c in case(),
+        lw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        vw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        taps in prop::array::uniform4((0u32..20, 0u32..20, 0f32..1.0)),
+    ) {
+        let f = build(&c);
+        let lights = lw.map(|(l, w)| (l % c.lights as u32, w));
+        let views = vw.map(|(v, w)| (v % c.views as u32, w));
+        let texels = taps.map(|(x, y, _)| (x, y));
+        let b = taps.map(|(_, _, w)| w);
+        let (pairs, n) = combine(&lights, &views);
+        let want = f.eval(&pairs[..n], &texels, &b);
+        let got = f.eval_weights(&lights, &views, &texels, &b);
+        prop_assert_eq!(
+            got.to_array().map(f32::to_bits),
+            want.to_array().map(f32::to_bits),
+            "{}: {:?} vs {:?} for {:?}", f.kernel_name(), got, want, c
+        );
+    }
+}

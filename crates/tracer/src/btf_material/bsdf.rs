@@ -50,6 +50,12 @@ impl BtfBsdf<'_> {
     /// Light interpolation weights for local `wi` (remembered for the last `wi` asked about).
     #[inline]
     pub(super) fn light_weights(&self, wi: Vec3) -> Option<Weights3> {
+        // Only the prefetch of decoded slices works them out ahead of the evaluation: resident
+        // factors go straight to the lookup (the remembered copy never served them, and moving
+        // it in and out of the cell cost a third of a lookup).
+        if self.material.resident {
+            return self.material.btf.light_weights(wi);
+        }
         if let Some((w, l)) = self.lights.get()
             && w == wi
         {
@@ -66,11 +72,7 @@ impl BtfBsdf<'_> {
     #[inline]
     fn prefetch_slices(&self, wo: Vec3, wi: Vec3) {
         // Resident factors have nothing to load: skip the weights (the evaluation works them out).
-        if !self.reads_slices()
-            || wi.z <= 0.0
-            || wo.z <= 0.0
-            || self.material.btf.factors().is_some()
-        {
+        if !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 || self.material.resident {
             return;
         }
         let (Some(views), Some(lights)) = (self.views(wo), self.light_weights(wi)) else {

@@ -33,6 +33,8 @@ pub struct BtfMaterial {
     pub(super) smooth: Option<Arc<Slice>>,
     pub(super) mean: Vec3,
     pub(super) sampler: Option<BtfSampler>,
+    /// The dataset is resident factors (nothing to prefetch, no light weights to remember).
+    pub(super) resident: bool,
     error: Mutex<Option<String>>,
     eval_calls: StripedCounter,
     eval_nanos_sampled: StripedCounter,
@@ -62,6 +64,7 @@ impl BtfMaterial {
             BtfMode::Full => Some(BtfSampler::new(&btf, btf.slice_means()?)),
             _ => None,
         };
+        let resident = btf.factors().is_some();
         Ok(BtfMaterial {
             name,
             dir,
@@ -74,6 +77,7 @@ impl BtfMaterial {
             smooth,
             mean,
             sampler,
+            resident,
             error: Mutex::new(None),
             eval_calls: StripedCounter::default(),
             eval_nanos_sampled: StripedCounter::default(),
@@ -187,12 +191,12 @@ impl BtfMaterial {
             return Vec3::ZERO;
         };
         let calls = self.eval_calls.add(1);
-        let (pairs, n) = btf::combine(&lights, views);
         if bounced && self.indirect == BtfIndirect::Mean {
             // Computed when the material was made (Full mode), so this only reads it.
             let Ok(means) = self.btf.slice_means() else {
                 return Vec3::ZERO;
             };
+            let (pairs, n) = btf::combine(&lights, views);
             return pairs[..n]
                 .iter()
                 .map(|&(l, v, w)| w * means.get(l, v))
@@ -201,15 +205,24 @@ impl BtfMaterial {
         let start = calls
             .is_multiple_of(TIMING_STRIDE)
             .then(std::time::Instant::now);
-        let value = self.with_read_set(&pairs[..n], seed, wi, |pairs| {
-            match self.btf.eval_taps(pairs, &at.taps.0, &at.taps.1) {
-                Ok(v) => v,
-                Err(e) => {
-                    self.record_error(e.to_string());
-                    Vec3::ZERO
-                }
+        let (texels, b) = (&at.taps.0, &at.taps.1);
+        let value = match self.filter {
+            // Every pair: from the two weight sets, without listing the pairs (the same value).
+            BtfFilter::Exact => self.btf.eval_weights(&lights, views, texels, b),
+            BtfFilter::Stochastic => {
+                let (pairs, n) = btf::combine(&lights, views);
+                self.with_read_set(&pairs[..n], seed, wi, |pairs| {
+                    self.btf.eval_taps(pairs, texels, b)
+                })
             }
-        });
+        };
+        let value = match value {
+            Ok(v) => v,
+            Err(e) => {
+                self.record_error(e.to_string());
+                Vec3::ZERO
+            }
+        };
         if let Some(start) = start {
             self.eval_nanos_sampled
                 .add(start.elapsed().as_nanos() as u64);

@@ -5,7 +5,8 @@
 //! CPU was found to have both features.
 
 use super::super::{Factors, LANES};
-use super::{DecodedFn, Kernels, LinearFn, portable};
+use super::{DecodedFn, Kernels, LinearFn, LinearWeightsFn, portable};
+use crate::directions::{Weights3, combine};
 use glam::Vec3;
 use std::arch::x86_64::*;
 
@@ -28,21 +29,51 @@ pub(super) fn select(kp: usize, angular_shared: bool, spatial_shared: bool) -> K
         };
     }
     match pick!(1, 2, 3, 4) {
-        Some((linear, decoded)) => Kernels {
+        Some((linear, linear_weights, decoded)) => Kernels {
             linear,
+            linear_weights,
             decoded,
             name: "avx2+fma",
         },
         None => Kernels {
             linear: linear_any_entry,
+            linear_weights: linear_weights_any_entry,
             decoded: decoded_any_entry,
             name: "avx2+fma (generic K)",
         },
     }
 }
 
-fn entries<const KB: usize, const AC: usize, const SC: usize>() -> (LinearFn, DecodedFn) {
-    (linear_entry::<KB, AC, SC>, decoded_entry::<KB, AC, SC>)
+fn entries<const KB: usize, const AC: usize, const SC: usize>()
+-> (LinearFn, LinearWeightsFn, DecodedFn) {
+    (
+        linear_entry::<KB, AC, SC>,
+        linear_weights_entry::<KB, AC, SC>,
+        decoded_entry::<KB, AC, SC>,
+    )
+}
+
+fn linear_weights_entry<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    lights: &Weights3,
+    views: &Weights3,
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    // SAFETY: `select` hands this out only after detecting AVX2 and FMA.
+    unsafe { linear_weights::<KB, AC, SC>(f, lights, views, texels, b) }
+}
+
+fn linear_weights_any_entry(
+    f: &Factors,
+    lights: &Weights3,
+    views: &Weights3,
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    let (pairs, n) = combine(lights, views);
+    // SAFETY: as in `linear_weights_entry`.
+    unsafe { linear_any(f, &pairs[..n], texels, b) }
 }
 
 fn linear_entry<const KB: usize, const AC: usize, const SC: usize>(
@@ -176,6 +207,141 @@ fn linear<const KB: usize, const AC: usize, const SC: usize>(
     (c, wsum)
 }
 
+/// [`linear`] over the pairs [`combine`] makes of `lights` × `views`, without making them (nor
+/// an array of row addresses): the same pairs in the same order, the same weights and the same
+/// fused multiply-adds per accumulator, so the same value to the bit. The angular rows are
+/// blended before the spatial ones, so that the spatial rows' loads stay next to their FMAs
+/// (blended first, the compiler sank the FMAs below the angular loop and parked the 24 loaded
+/// vectors on the stack).
+#[target_feature(enable = "avx2,fma")]
+fn linear_weights<const KB: usize, const AC: usize, const SC: usize>(
+    f: &Factors,
+    lights: &Weights3,
+    views: &Weights3,
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
+    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
+    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
+    // The pairs `combine` makes: the lights of weight > 0 (not ≤ 0), each with the views of
+    // weight > 0, light-major. Written out pair by pair (macros, constant indices), so that the
+    // weights and offsets stay in registers and no loop state is kept.
+    let [(l0, lw0), (l1, lw1), (l2, lw2)] = *lights;
+    let [(v0, vw0), (v1, vw1), (v2, vw2)] = *views;
+    let (lu, vu) = (
+        [used(lw0), used(lw1), used(lw2)],
+        [used(vw0), used(vw1), used(vw2)],
+    );
+    let (lw, vw) = ([lw0, lw1, lw2], [vw0, vw1, vw2]);
+    // Every used pair's row in range ([`Factors::angular_row`]'s check, made once per side):
+    // l < lights, and l + lights·v < rows for the largest used l. Plain scalar code: iterator
+    // chains over these little arrays compiled to stack traffic.
+    let nl = f.lights;
+    let (l0, l1, l2) = (l0 as usize, l1 as usize, l2 as usize);
+    let lmax = (if lu[0] { l0 } else { 0 })
+        .max(if lu[1] { l1 } else { 0 })
+        .max(if lu[2] { l2 } else { 0 });
+    let rows = f.angular.rows();
+    assert!(
+        (!lu[0] || l0 < nl)
+            && (!lu[1] || l1 < nl)
+            && (!lu[2] || l2 < nl)
+            && (!vu[0] || lmax + nl * (v0 as usize) < rows)
+            && (!vu[1] || lmax + nl * (v1 as usize) < rows)
+            && (!vu[2] || lmax + nl * (v2 as usize) < rows),
+        "factored BTF: pairs of lights {lights:?} and views {views:?} out of range"
+    );
+    // Row offsets (floats): pair (l, v) starts at l·sa + v·nl·sa.
+    let lo = [l0 * sa, l1 * sa, l2 * sa];
+    let vo = [
+        v0 as usize * nl * sa,
+        v1 as usize * nl * sa,
+        v2 as usize * nl * sa,
+    ];
+    // The cosine of each used light when the data lack it ([`Factors::pair_weight`]), else 1.
+    let lc = match f.cos_light.as_deref() {
+        Some(c) => [
+            if lu[0] { c[l0] } else { 1.0 },
+            if lu[1] { c[l1] } else { 1.0 },
+            if lu[2] { c[l2] } else { 1.0 },
+        ],
+        None => [1.0; 3],
+    };
+    // SAFETY: `spatial_row` wraps into [0, width·height) = the side's rows, and a row holds
+    // `stride` ≥ SC·KB·LANES floats.
+    macro_rules! srow {
+        ($t:literal) => {
+            unsafe { s_base.add(f.spatial_row(texels[$t].0, texels[$t].1) * ss) }
+        };
+    }
+    let srows = [srow!(0), srow!(1), srow!(2), srow!(3)];
+    // Every row's lines asked for first, so that their misses overlap (as `linear` does).
+    for &p in &srows {
+        prefetch_row(p, SC * KB * LANES);
+    }
+    // The used views compacted (offset, weight), in order: each used light then runs a short
+    // loop over them, with no per-pair test.
+    let mut uo = [0usize; 3];
+    let mut uw = [0f32; 3];
+    let mut nv = 0;
+    for j in 0..3 {
+        if vu[j] {
+            uo[nv] = vo[j];
+            uw[nv] = vw[j];
+            nv += 1;
+        }
+    }
+    for i in 0..3 {
+        if lu[i] {
+            for &o in &uo[..nv] {
+                prefetch_row(a_base.wrapping_add(lo[i] + o), AC * KB * LANES);
+            }
+        }
+    }
+    let mut wsum = 0.0f32;
+    let mut acc_a = [_mm256_setzero_ps(); MAX_BLOCKS];
+    for i in 0..3 {
+        if !lu[i] {
+            continue;
+        }
+        for (&o, &wv) in uo[..nv].iter().zip(&uw[..nv]) {
+            // (w_l·w_v)·cos θ_l as `combine` and `pair_weight` make it; × 1 exactly when the
+            // data hold the cosine.
+            let w = lw[i] * wv * lc[i];
+            wsum += w;
+            // SAFETY: the row is in range (checked above); a row holds ≥ AC·KB·LANES floats.
+            let p = unsafe { a_base.add(lo[i] + o) };
+            let w = _mm256_set1_ps(w);
+            for (k, acc) in acc_a.iter_mut().enumerate().take(AC * KB) {
+                // SAFETY: within the row (above).
+                let v = unsafe { _mm256_loadu_ps(p.add(k * LANES)) };
+                *acc = _mm256_fmadd_ps(w, v, *acc);
+            }
+        }
+    }
+    let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
+    for (&p, &bw) in srows.iter().zip(b) {
+        let w = _mm256_set1_ps(bw);
+        for (k, acc) in acc_s.iter_mut().enumerate().take(SC * KB) {
+            // SAFETY: within the row (above).
+            let v = unsafe { _mm256_loadu_ps(p.add(k * LANES)) };
+            *acc = _mm256_fmadd_ps(w, v, *acc);
+        }
+    }
+    let mut c = [0f32; 3];
+    for (ch, out) in c.iter_mut().enumerate() {
+        let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
+        let mut d = _mm256_mul_ps(acc_a[ai], acc_s[si]);
+        for j in 1..KB {
+            d = _mm256_fmadd_ps(acc_a[ai + j], acc_s[si + j], d);
+        }
+        *out = hsum(d);
+    }
+    (c, wsum)
+}
+
 /// Every (pair, tap) product's channels from one angular row held in registers against the four
 /// spatial rows, decoded and blended (logarithmic models).
 #[target_feature(enable = "avx2,fma")]
@@ -220,6 +386,13 @@ fn decoded<const KB: usize, const AC: usize, const SC: usize>(
         }
     }
     acc
+}
+
+/// Whether [`combine`] keeps a weight: it drops those ≤ 0 (so a NaN is kept).
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn used(w: f32) -> bool {
+    !(w <= 0.0)
 }
 
 /// Asks for the cache lines of the `floats` floats at `p` (a hint: nothing is read).

@@ -12,12 +12,17 @@ mod avx2;
 pub(crate) mod portable;
 
 use super::Factors;
+use crate::directions::Weights3;
 use glam::Vec3;
 
 /// Blended linear channels of the pairs and taps, and the sum of the (cosine-weighted) pair
 /// weights.
 pub(crate) type LinearFn =
     fn(&Factors, &[(u32, u32, f32)], &[(u32, u32); 4], &[f32; 4]) -> ([f32; 3], f32);
+/// [`LinearFn`] for the pairs [`crate::directions::combine`] makes of light and view weights,
+/// without making them: the same value to the bit.
+pub(crate) type LinearWeightsFn =
+    fn(&Factors, &Weights3, &Weights3, &[(u32, u32); 4], &[f32; 4]) -> ([f32; 3], f32);
 /// Σ_pairs Σ_taps w · b · decode(pair, tap) for logarithmic models.
 pub(crate) type DecodedFn = fn(&Factors, &[(u32, u32, f32)], &[(u32, u32); 4], &[f32; 4]) -> Vec3;
 
@@ -26,6 +31,8 @@ pub(crate) type DecodedFn = fn(&Factors, &[(u32, u32, f32)], &[(u32, u32); 4], &
 pub(crate) struct Kernels {
     /// For linear colour models.
     pub linear: LinearFn,
+    /// For linear colour models, from light and view weights.
+    pub linear_weights: LinearWeightsFn,
     /// For logarithmic colour models.
     pub decoded: DecodedFn,
     /// What was chosen, e.g. `"avx2+fma"`.
@@ -36,6 +43,7 @@ impl Kernels {
     /// The portable loops (any CPU).
     pub const PORTABLE: Kernels = Kernels {
         linear: portable::linear,
+        linear_weights: portable::linear_weights,
         decoded: portable::decoded,
         name: "portable",
     };

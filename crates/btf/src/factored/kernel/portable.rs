@@ -2,6 +2,7 @@
 //! reference the specialised kernels are tested against.
 
 use super::super::{Factors, axpy, dot};
+use crate::directions::{Weights3, combine};
 use glam::Vec3;
 
 /// Blend buffers up to this many floats live on the stack.
@@ -26,6 +27,19 @@ pub(crate) fn linear(
         let mut s = vec![0f32; ss];
         blend(f, pairs, texels, b, &mut a, &mut s)
     }
+}
+
+/// [`linear`] over the pairs of `lights` × `views`.
+#[inline(always)]
+pub(crate) fn linear_weights(
+    f: &Factors,
+    lights: &Weights3,
+    views: &Weights3,
+    texels: &[(u32, u32); 4],
+    b: &[f32; 4],
+) -> ([f32; 3], f32) {
+    let (pairs, n) = combine(lights, views);
+    linear(f, &pairs[..n], texels, b)
 }
 
 #[inline(always)]
