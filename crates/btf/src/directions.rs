@@ -161,6 +161,9 @@ struct RimEdge {
     a: u32,
     b: u32,
     m: Vec3,
+    /// Directions a and b, held here so that a rim query reads one record per candidate edge.
+    pa: Vec3,
+    pb: Vec3,
 }
 
 /// Cell → candidate list.
@@ -169,10 +172,12 @@ struct Grid {
     n: usize,
     ranges: Vec<(u32, u32)>,
     items: Vec<u32>,
-    /// Per cell its first candidate, or [`NO_FIRST`] (empty list, or an index that does not fit):
-    /// a 2-byte table small enough to stay in L1, so that the usual query — answered by the cell's
-    /// first triangle — reads neither `ranges` nor `items`, whose cache misses dominated the lookup.
-    first: Vec<u16>,
+    /// Per cell its first two candidates, each [`NO_FIRST`] when absent (a list shorter than
+    /// that, or an index that does not fit; the second also when the first is): a 4-byte table
+    /// small enough to stay in L1, so that the usual query — answered by the cell's first
+    /// triangle, or by the second in a cell straddling an edge — reads neither `ranges` nor
+    /// `items`, whose cache misses dominated the lookup.
+    first: Vec<[u16; 2]>,
     /// n / 2, for [`Grid::cell`].
     half: f32,
 }
@@ -182,14 +187,18 @@ const NO_FIRST: u16 = u16::MAX;
 
 impl Grid {
     fn new(n: usize, ranges: Vec<(u32, u32)>, items: Vec<u32>) -> Grid {
+        let small = |k: usize, s: u32, l: u32| match k < l as usize {
+            true => u16::try_from(items[s as usize + k])
+                .ok()
+                .filter(|&i| i != NO_FIRST)
+                .unwrap_or(NO_FIRST),
+            false => NO_FIRST,
+        };
         let first = ranges
             .iter()
-            .map(|&(s, l)| match l {
-                0 => NO_FIRST,
-                _ => u16::try_from(items[s as usize])
-                    .ok()
-                    .filter(|&i| i != NO_FIRST)
-                    .unwrap_or(NO_FIRST),
+            .map(|&(s, l)| match small(0, s, l) {
+                NO_FIRST => [NO_FIRST; 2],
+                a => [a, small(1, s, l)],
             })
             .collect();
         Grid {
@@ -285,12 +294,18 @@ impl DirectionInterpolator {
                         .cross(dpts[b as usize])
                         .normalize()
                         .as_vec3();
-                    rim.push(RimEdge { a, b, m });
+                    rim.push(RimEdge {
+                        a,
+                        b,
+                        m,
+                        pa: dirs[a as usize],
+                        pb: dirs[b as usize],
+                    });
                 }
             }
         }
         let grid = Self::build_grid(&dirs, &tris, mode, degenerate, true);
-        let rim_grid = Self::build_rim_grid(&dirs, &rim);
+        let rim_grid = Self::build_rim_grid(&rim);
         DirectionInterpolator {
             mode,
             dirs,
@@ -400,7 +415,7 @@ impl DirectionInterpolator {
 
     /// Per cell, the rim edges within (distance of the nearest edge to the cell centre) + 2 · cell radius of
     /// the centre: by the triangle inequality every query in the cell finds its nearest edge among them.
-    fn build_rim_grid(dirs: &[Vec3], rim: &[RimEdge]) -> Grid {
+    fn build_rim_grid(rim: &[RimEdge]) -> Grid {
         let n = GRID;
         let mut ranges = Vec::with_capacity(n * n);
         let mut items = Vec::new();
@@ -410,7 +425,7 @@ impl DirectionInterpolator {
                 let start = items.len() as u32;
                 let d: Vec<f32> = rim
                     .iter()
-                    .map(|r| rim_projection(dirs, r, cen).0.clamp(-1.0, 1.0).acos())
+                    .map(|r| rim_projection(r, cen).0.clamp(-1.0, 1.0).acos())
                     .collect();
                 let dmin = d.iter().copied().fold(f32::INFINITY, f32::min);
                 items.extend(
@@ -453,14 +468,21 @@ impl DirectionInterpolator {
     #[inline]
     fn delaunay(&self, p: Vec3) -> Weights3 {
         let cell = self.grid.cell(p);
-        let first = self.grid.first[cell];
-        // The cell's first candidate from the small table; the list (without it) only if it
-        // misses. The same triangles in the same order as the plain scan of the list.
+        let [first, second] = self.grid.first[cell];
+        // The cell's first two candidates from the small table; the rest of the list only if
+        // they miss. The same triangles in the same order as the plain scan of the list.
         let rest = if first != NO_FIRST {
             if let Some(w) = inside(&self.tris[first as usize], p) {
                 return w;
             }
-            &self.grid.cell_items(cell)[1..]
+            if second != NO_FIRST {
+                if let Some(w) = inside(&self.tris[second as usize], p) {
+                    return w;
+                }
+                &self.grid.cell_items(cell)[2..]
+            } else {
+                &self.grid.cell_items(cell)[1..]
+            }
         } else {
             self.grid.cell_items(cell)
         };
@@ -478,7 +500,7 @@ impl DirectionInterpolator {
         let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
         for &i in self.rim_grid.candidates(p) {
             let r = &self.rim[i as usize];
-            let (score, w, interior) = rim_projection(&self.dirs, r, p);
+            let (score, w, interior) = rim_projection(r, p);
             // Near the wedge of a shared rim vertex, an edge's interior projection and the other
             // edge's clamp to that vertex differ in score by far less than f32 resolves, so a plain
             // comparison flipped between them and the weights jumped by ~2e-3. The interior one is
@@ -543,8 +565,8 @@ fn inside(t: &Tri, p: Vec3) -> Option<Weights3> {
 /// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights, whether
 /// it lies inside the edge rather than at an end).
 #[inline]
-fn rim_projection(dirs: &[Vec3], r: &RimEdge, p: Vec3) -> (f32, Weights3, bool) {
-    let (a, b) = (dirs[r.a as usize], dirs[r.b as usize]);
+fn rim_projection(r: &RimEdge, p: Vec3) -> (f32, Weights3, bool) {
+    let (a, b) = (r.pa, r.pb);
     let q = p - r.m * r.m.dot(p);
     let wa = q.cross(b).dot(r.m);
     let wb = a.cross(q).dot(r.m);
@@ -848,8 +870,8 @@ mod tests {
         fn rim_grid_finds_the_nearest_edge(th in 60.0f32..90.0, ph in 0.0f32..360.0, k in 0usize..3) {
             let it = interp(k, Interpolation::Delaunay);
             let p = dir(th, ph);
-            let best = it.rim.iter().map(|r| rim_projection(&it.dirs, r, p).0).fold(f32::NEG_INFINITY, f32::max);
-            let got = it.rim_grid.candidates(p).iter().map(|&i| rim_projection(&it.dirs, &it.rim[i as usize], p).0).fold(f32::NEG_INFINITY, f32::max);
+            let best = it.rim.iter().map(|r| rim_projection(r, p).0).fold(f32::NEG_INFINITY, f32::max);
+            let got = it.rim_grid.candidates(p).iter().map(|&i| rim_projection(&it.rim[i as usize], p).0).fold(f32::NEG_INFINITY, f32::max);
             prop_assert!(got >= best - 1e-6);
         }
     }

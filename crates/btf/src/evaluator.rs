@@ -335,6 +335,15 @@ impl Btf {
         (wi_local.z > 0.0).then(|| self.light.weights(unit(self.map.apply(wi_local))))
     }
 
+    /// [`Btf::light_weights`] of a local ω_i the caller knows to be above the horizon (z > 0):
+    /// the weights themselves, written where the caller keeps them (no `Option` to unwrap, whose
+    /// copy of the 24 bytes stalled on the lookup's narrower stores).
+    #[inline]
+    pub fn light_weights_above(&self, wi_local: Vec3) -> Weights3 {
+        debug_assert!(wi_local.z > 0.0);
+        self.light.weights(unit(self.map.apply(wi_local)))
+    }
+
     /// Interpolation weights of the measured view directions for local ω_o; `None` below the horizon.
     /// A caller evaluating many ω_i for one ω_o computes these once and combines them with
     /// [`Btf::light_weights`] through [`crate::directions::combine`].

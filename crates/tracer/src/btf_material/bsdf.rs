@@ -75,13 +75,15 @@ impl BtfBsdf<'_> {
         if !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 || self.material.resident {
             return;
         }
-        let (Some(views), Some(lights)) = (self.views(wo), self.light_weights(wi)) else {
-            return;
-        };
-        let (pairs, n) = btf::combine(&lights, &views);
-        let m = self.material;
-        m.with_read_set(&pairs[..n], self.seed, wi, |pairs| {
-            m.btf.prefetch(pairs, &self.taps.0)
+        self.with_views(wo, |views| {
+            let Some(lights) = self.light_weights(wi) else {
+                return;
+            };
+            let (pairs, n) = btf::combine(&lights, views);
+            let m = self.material;
+            m.with_read_set(&pairs[..n], self.seed, wi, |pairs| {
+                m.btf.prefetch(pairs, &self.taps.0)
+            });
         });
     }
 
@@ -90,9 +92,13 @@ impl BtfBsdf<'_> {
         if wo.z <= 0.0 {
             return None;
         }
-        let (wi, pdf) = match (&self.material.sampler, self.views(wo)) {
-            (Some(s), Some(views)) => s.sample(&views, u, uc)?,
-            _ => {
+        let drawn = match &self.material.sampler {
+            Some(s) => self.with_views(wo, |views| s.sample(views, u, uc)),
+            None => None,
+        };
+        let (wi, pdf) = match drawn {
+            Some(d) => d?,
+            None => {
                 let wi = crate::sampling::cosine_hemisphere(u);
                 (wi, wi.z * FRAC_1_PI)
             }
@@ -100,14 +106,16 @@ impl BtfBsdf<'_> {
         (pdf > 0.0 && wi.z > 0.0).then_some((wi, pdf))
     }
 
-    /// View weights for `wo`: the ones made at the hit when `wo` is its ω_o (always, from the
-    /// integrator), else worked out afresh.
-    #[inline]
-    fn views(&self, wo: Vec3) -> Option<Weights3> {
+    /// Calls `f` with the view weights for `wo` (`None` below the horizon): the ones made at the
+    /// hit when `wo` is its ω_o (always, from the integrator), by reference, else worked out
+    /// afresh. A reference, not a copy: copying the `Option` of 28 bytes, written field by field,
+    /// stalled on store forwarding in every evaluation.
+    #[inline(always)]
+    fn with_views<R>(&self, wo: Vec3, f: impl FnOnce(&Weights3) -> R) -> Option<R> {
         if wo == self.wo {
-            self.views
+            self.views.as_ref().map(f)
         } else {
-            self.material.btf.view_weights(wo)
+            self.material.btf.view_weights(wo).as_ref().map(f)
         }
     }
 }
@@ -121,10 +129,9 @@ impl Bxdf for BtfBsdf<'_> {
         match m.mode {
             BtfMode::Preview => m.mean * wi.z,
             BtfMode::Smooth => m.eval_smooth(&self.taps, wi),
-            BtfMode::Full => match self.views(wo) {
-                Some(views) => m.eval_full(self, wi, &views),
-                None => Vec3::ZERO,
-            },
+            BtfMode::Full => self
+                .with_views(wo, |views| m.eval_full(self, wi, views))
+                .unwrap_or(Vec3::ZERO),
         }
     }
 
@@ -157,9 +164,10 @@ impl Bxdf for BtfBsdf<'_> {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        match (&self.material.sampler, self.views(wo)) {
-            (Some(s), Some(views)) => s.pdf(&views, wi),
-            _ => wi.z / PI,
+        match &self.material.sampler {
+            Some(s) => self.with_views(wo, |views| s.pdf(views, wi)),
+            None => None,
         }
+        .unwrap_or(wi.z / PI)
     }
 }

@@ -187,8 +187,15 @@ impl BtfMaterial {
 
     pub(super) fn eval_full(&self, at: &BtfBsdf<'_>, wi: Vec3, views: &Weights3) -> Vec3 {
         let (seed, bounced) = (at.seed, at.bounced);
-        let Some(lights) = at.light_weights(wi) else {
-            return Vec3::ZERO;
+        // Resident factors look the light up straight into `lights` (no `Option` copy; see
+        // `Btf::light_weights_above`); `eval` already returned zero below the horizon.
+        let lights = if self.resident && wi.z > 0.0 {
+            self.btf.light_weights_above(wi)
+        } else {
+            let Some(lights) = at.light_weights(wi) else {
+                return Vec3::ZERO;
+            };
+            lights
         };
         let calls = self.eval_calls.add(1);
         if bounced && self.indirect == BtfIndirect::Mean {

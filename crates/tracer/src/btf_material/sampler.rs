@@ -28,6 +28,9 @@ const TABLE_FLOATS: usize = (COS_BINS + 1) + COS_BINS * (PHI_BINS + 1);
 #[derive(Clone)]
 struct ViewTable {
     cdf: Box<[f32; TABLE_FLOATS]>,
+    /// Every CDF non-decreasing and free of NaN (always, but for weights summing beyond f32):
+    /// then a draw's cell is the count of CDF values ≤ u, see [`sample_continuous`].
+    sorted: bool,
 }
 
 impl ViewTable {
@@ -41,25 +44,28 @@ impl ViewTable {
             at += c.len();
         }
         assert_eq!(at, TABLE_FLOATS, "sampling table of unexpected size");
-        ViewTable { cdf }
+        let mut t = ViewTable { cdf, sorted: true };
+        let sorted = |c: &[f32]| c.windows(2).all(|w| w[0] <= w[1]);
+        t.sorted = sorted(t.marginal()) && (0..COS_BINS).all(|r| sorted(t.row(r)));
+        t
     }
 
     #[inline(always)]
-    fn marginal(&self) -> &[f32] {
-        &self.cdf[..COS_BINS + 1]
+    fn marginal(&self) -> &[f32; COS_BINS + 1] {
+        self.cdf[..COS_BINS + 1].try_into().expect("marginal CDF")
     }
 
     #[inline(always)]
-    fn row(&self, r: usize) -> &[f32] {
+    fn row(&self, r: usize) -> &[f32; PHI_BINS + 1] {
         let s = COS_BINS + 1 + r * (PHI_BINS + 1);
-        &self.cdf[s..s + PHI_BINS + 1]
+        self.cdf[s..s + PHI_BINS + 1].try_into().expect("row CDF")
     }
 
     /// [`Distribution2D::sample`]'s point.
     #[inline]
     fn sample(&self, u: Vec2) -> Vec2 {
-        let (v, row) = sample_continuous(self.marginal(), u.y);
-        let (x, _) = sample_continuous(self.row(row), u.x);
+        let (v, row) = sample_continuous(self.marginal(), u.y, self.sorted);
+        let (x, _) = sample_continuous(self.row(row), u.x, self.sorted);
         Vec2::new(x, v)
     }
 
@@ -71,11 +77,28 @@ impl ViewTable {
     }
 }
 
-/// [`crate::distribution::Distribution1D::sample_continuous`] over a CDF of n + 1 values: (x, cell).
+/// [`crate::distribution::Distribution1D::sample_continuous`] over a CDF of N = n + 1 values:
+/// (x, cell). For a `sorted` CDF (non-decreasing, no NaN) the cell comes from counting the values
+/// ≤ u, which is the partition point [`cdf_sample`]'s binary search finds (the predicate holds on
+/// a prefix), so the same cell, then the same arithmetic: the same point to the bit. The count is
+/// a few independent vector compares where the search was a chain of ~5 dependent loads.
 #[inline(always)]
-fn sample_continuous(cdf: &[f32], u: f32) -> (f32, usize) {
-    let (i, _, rest) = cdf_sample(cdf, u);
-    ((i as f32 + rest) / (cdf.len() - 1) as f32, i)
+fn sample_continuous<const N: usize>(cdf: &[f32; N], u: f32, sorted: bool) -> (f32, usize) {
+    if !sorted {
+        let (i, _, rest) = cdf_sample(cdf, u);
+        return ((i as f32 + rest) / (N - 1) as f32, i);
+    }
+    let n = N - 1;
+    let below: u32 = cdf.iter().map(|&c| (c <= u) as u32).sum();
+    let i = (below as usize).saturating_sub(1).min(n - 1);
+    // `cdf_pmf` and `cdf_sample`'s remainder, with i + 1 ≤ n in range.
+    let p = cdf[i + 1] - cdf[i];
+    let rest = if p > 0.0 {
+        ((u - cdf[i]) / p).clamp(0.0, 1.0 - f32::EPSILON)
+    } else {
+        0.0
+    };
+    ((i as f32 + rest) / n as f32, i)
 }
 
 impl BtfSampler {
@@ -190,7 +213,11 @@ mod tests {
         ) {
             let d = Distribution2D::new(&w, PHI_BINS, COS_BINS);
             let t = ViewTable::new(&d);
-            for &(a, b) in &us {
+            prop_assert!(t.sorted);
+            // Random points, and points on CDF values themselves (ties, where a count and a
+            // binary search could part).
+            let on_cdf = t.marginal().iter().zip(t.row(COS_BINS / 2).iter().cycle()).map(|(&b, &a)| (a, b));
+            for (a, b) in us.iter().copied().chain(on_cdf).filter(|&(a, b)| a < 1.0 && b < 1.0) {
                 let u = Vec2::new(a, b);
                 let (p, _) = d.sample(u);
                 let q = t.sample(u);
