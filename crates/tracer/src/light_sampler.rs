@@ -53,6 +53,9 @@ pub struct LightSampler {
     triangles: Vec<u32>,
     /// For each scene triangle, its index in `triangles`, or `u32::MAX`.
     index_of: Vec<u32>,
+    /// With a single light, the table's only answer (item 0 and its probability, whatever the
+    /// bits): the choice is then not worked out per vertex.
+    only: Option<(usize, f32)>,
 }
 
 impl LightSampler {
@@ -84,11 +87,19 @@ impl LightSampler {
                 weights.push(s * t.area * sides[m] * std::f32::consts::PI);
             }
         }
+        let distribution = AliasTable::new(&weights);
+        // A one-entry table keeps its item for every u (threshold u32::MAX, alias itself).
+        let only = if distribution.len() == 1 {
+            distribution.sample(0)
+        } else {
+            None
+        };
         LightSampler {
-            distribution: AliasTable::new(&weights),
+            distribution,
             punctual: scene.lights.len(),
             triangles,
             index_of,
+            only,
         }
     }
 
@@ -113,11 +124,16 @@ impl LightSampler {
     pub fn sample<'s>(&self, scene: &'s Scene, u_pick: u32, u: Vec2) -> Option<SampledLight<'s>> {
         // Among many lights, the table entry and the light are two cache misses in a row: ask
         // for the bucket's own light while the entry loads (it is the choice most of the time).
-        let own = self.distribution.bucket(u_pick);
-        if own < self.punctual {
-            prefetch(&scene.lights[own]);
-        }
-        let (k, pmf) = self.distribution.sample(u_pick)?;
+        let (k, pmf) = match self.only {
+            Some(choice) => choice,
+            None => {
+                let own = self.distribution.bucket(u_pick);
+                if own < self.punctual {
+                    prefetch(&scene.lights[own]);
+                }
+                self.distribution.sample(u_pick)?
+            }
+        };
         if pmf <= 0.0 {
             return None;
         }

@@ -96,6 +96,7 @@ pub struct MaterialSlot {
 
 impl MaterialSlot {
     /// Emitted radiance at the interaction toward `si.wo` (front faces only unless double-sided).
+    #[inline]
     pub fn emission(&self, si: &SurfaceInteraction, images: &[Image]) -> Vec3 {
         if si.back_face && !self.double_sided {
             return Vec3::ZERO;
@@ -121,7 +122,15 @@ impl MaterialSlot {
 
 impl Material {
     /// Emitted radiance at the interaction (ignoring sidedness).
+    #[inline]
     pub fn emission(&self, si: &SurfaceInteraction, images: &[Image]) -> Vec3 {
+        // Most surfaces emit nothing: answer that here, in the caller, before passing the UVs to
+        // the full lookup (which starts with the same test, so the value is the same).
+        if let Material::Pbr(m) = self
+            && m.emissive == Vec3::ZERO
+        {
+            return Vec3::ZERO;
+        }
         self.emission_at(&si.uv, images)
     }
 
@@ -145,7 +154,47 @@ impl Material {
 
     /// The BSDF at the interaction: textures looked up, normal map applied to the shading frame;
     /// `ctx` tells it about the path vertex (depth, random bits) for models that care.
+    #[inline]
     pub fn bsdf(
+        &self,
+        si: &SurfaceInteraction,
+        images: &[Image],
+        ctx: &mut VertexContext<'_>,
+    ) -> Bsdf<'_> {
+        // A dielectric without a specular lobe and without textures is Lambertian with its base
+        // colour (`bsdf_general` would build the whole glTF BRDF and then pick the same Lambert
+        // from it: the same albedo, frame and normal, bit for bit), and so is `Lambert`: both
+        // are built here, in the caller, without a call.
+        match self {
+            Material::Pbr(m)
+                if m.base_color_texture.is_none()
+                    && m.metallic_roughness_texture.is_none()
+                    && m.normal_texture.is_none()
+                    && m.metallic.clamp(0.0, 1.0) == 0.0
+                    && m.specular.clamp(0.0, 1.0) == 0.0 =>
+            {
+                return Bsdf {
+                    frame: si.frame,
+                    ng: si.ng,
+                    model: BsdfModel::Lambert(Lambert {
+                        albedo: m.base_color.truncate().max(Vec3::ZERO),
+                    }),
+                };
+            }
+            Material::Lambert { albedo, .. } => {
+                return Bsdf {
+                    frame: si.frame,
+                    ng: si.ng,
+                    model: BsdfModel::Lambert(Lambert { albedo: *albedo }),
+                };
+            }
+            _ => {}
+        }
+        self.bsdf_general(si, images, ctx)
+    }
+
+    /// [`Material::bsdf`] for every material (out of line: textures, normal maps, BTFs).
+    fn bsdf_general(
         &self,
         si: &SurfaceInteraction,
         images: &[Image],

@@ -143,17 +143,17 @@ impl Scene {
         let wo = -d;
         let back_face = tr.ng.dot(wo) < 0.0;
         let ng = if back_face { -tr.ng } else { tr.ng };
-        let mut ns = if tr.flags & flags::NORMALS != 0 {
-            (a.n * w.x + b.n * w.y + c.n * w.z)
+        let ns = if tr.flags & flags::NORMALS != 0 {
+            let ns = (a.n * w.x + b.n * w.y + c.n * w.z)
                 .try_normalize()
-                .unwrap_or(tr.ng)
+                .unwrap_or(tr.ng);
+            // Orient the shading normal with the geometric one on the viewer's side.
+            if ns.dot(ng) < 0.0 { -ns } else { ns }
         } else {
-            tr.ng
+            // The face normal oriented so is `ng` itself, bit for bit (negation is exact, and
+            // tr.ng · ±tr.ng = ±|tr.ng|² = ±1 for the unit normal): no test needed.
+            ng
         };
-        // Orient the shading normal with the geometric one on the viewer's side.
-        if ns.dot(ng) < 0.0 {
-            ns = -ns;
-        }
         let uv = [
             a.uv[0] * w.x + b.uv[0] * w.y + c.uv[0] * w.z,
             a.uv[1] * w.x + b.uv[1] * w.y + c.uv[1] * w.z,
