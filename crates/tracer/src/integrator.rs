@@ -46,6 +46,28 @@ pub struct RayCounters {
 /// efficient of 1–8 on both render-bench scenes (docs/DESIGN.md §10).
 pub const RR_DEPTH: u32 = 5;
 
+/// What light sampling goes on with toward `wi`: `Some(f)` (f known, or `None` = evaluate once
+/// visible), or `None` to skip the light. Always inlined (was a closure the compiler kept out of
+/// line, its nested `Option` returned through memory at every vertex).
+#[inline(always)]
+fn light_value(
+    bsdf: &crate::bsdf::Bsdf<'_>,
+    visibility_first: bool,
+    wo: Vec3,
+    wi: Vec3,
+) -> Option<Option<Vec3>> {
+    if visibility_first {
+        let may = bsdf.may_reflect(wo, wi);
+        if may {
+            bsdf.prefetch(wo, wi);
+        }
+        may.then_some(None)
+    } else {
+        let f = bsdf.eval(wo, wi);
+        (f != Vec3::ZERO).then_some(Some(f))
+    }
+}
+
 impl Integrator<'_> {
     /// Ray offset scale at `p`.
     #[inline]
@@ -121,18 +143,7 @@ impl Integrator<'_> {
             // to skip the light. An expensive BSDF is evaluated only for lights the shadow ray
             // sees; the values, and so the image, are the same either way.
             let visibility_first = bsdf.is_expensive();
-            let light_f = |wi: Vec3| -> Option<Option<Vec3>> {
-                if visibility_first {
-                    let may = bsdf.may_reflect(wo, wi);
-                    if may {
-                        bsdf.prefetch(wo, wi);
-                    }
-                    may.then_some(None)
-                } else {
-                    let f = bsdf.eval(wo, wi);
-                    (f != Vec3::ZERO).then_some(Some(f))
-                }
-            };
+            let light_f = |wi: Vec3| light_value(&bsdf, visibility_first, wo, wi);
 
             // (a) One light, chosen by power among the punctual lights and emissive triangles.
             // Numbers are drawn only for choices the scene has (the same for every path, so the

@@ -72,7 +72,8 @@ impl PunctualLight {
     }
 
     /// The light arriving at `p`, or `None` when none does (behind a spot's cone, at the light).
-    #[inline]
+    /// Always inlined: out of line its `Option<LightSample>` came back through memory.
+    #[inline(always)]
     pub fn sample_li(&self, p: Vec3) -> Option<LightSample> {
         match *self {
             PunctualLight::Point {

@@ -207,6 +207,10 @@ pub struct ZSobolLayout {
     seed: u64,
     log2_spp: u32,
     base4_digits: u32,
+    /// `mix64` of the seed for the pixel digits' permutations (worked out once, not per pixel).
+    pixel_key: u64,
+    /// `mix64` of the seed for the dimensions' scramble seeds.
+    dimension_key: u64,
 }
 
 impl ZSobolLayout {
@@ -223,6 +227,8 @@ impl ZSobolLayout {
             seed,
             log2_spp,
             base4_digits: res,
+            pixel_key: mix64(seed ^ 0x243f_6a88_85a3_08d3),
+            dimension_key: mix64(seed ^ 0x1319_8a2e_0370_7344),
         }
     }
 
@@ -234,7 +240,7 @@ impl ZSobolLayout {
     /// What the samplers of full-image pixel (`x`, `y`) share, worked out once for all its samples.
     pub fn pixel(&self, x: u32, y: u32) -> ZSobolPixel {
         let morton = morton2(x, y);
-        let key = mix64(self.seed ^ 0x243f_6a88_85a3_08d3);
+        let key = self.pixel_key;
         // The pixel's digits, each permuted by a hash of the digits above it (and the seed).
         let mut pixel = 0u64;
         let mut i = self.base4_digits;
@@ -248,7 +254,7 @@ impl ZSobolLayout {
         }
         let k = self.log2_spp;
         ZSobolPixel {
-            dimension_key: mix64(self.seed ^ 0x1319_8a2e_0370_7344),
+            dimension_key: self.dimension_key,
             // The Sobol index is 32 bits: images beyond 2^32 samples wrap (and repeat points).
             pixel: (pixel << k) as u32,
             pixel_key: mix64(pixel ^ key) as u32,
