@@ -341,8 +341,9 @@ pub struct Bsdf<'a> {
 
 impl Bsdf<'_> {
     /// f·cos θ_i for world-space directions; zero unless both lie on the viewer's side of the
-    /// geometric normal (this BSDF reflects only).
-    #[inline]
+    /// geometric normal (this BSDF reflects only). Always inlined: out of line its value came
+    /// back through memory at every light sample.
+    #[inline(always)]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         if wi.dot(self.ng) <= 0.0 || wo.dot(self.ng) <= 0.0 {
             return Vec3::ZERO;
@@ -367,8 +368,8 @@ impl Bsdf<'_> {
         self.model.is_expensive()
     }
 
-    /// Samples a world-space incident direction.
-    #[inline]
+    /// Samples a world-space incident direction (always inlined, like [`Bsdf::eval`]).
+    #[inline(always)]
     pub fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         let s = self.model.sample(self.frame.to_local(wo), u, uc)?;
         let wi = self.frame.to_world(s.wi);

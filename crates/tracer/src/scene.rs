@@ -123,6 +123,9 @@ impl Scene {
     }
 
     /// Resolves a hit on triangle `tri` with barycentrics `bary` for a ray of unit direction `d`.
+    /// Always inlined: the integrator reads a few of its fields, and out of line all of them were
+    /// stored and loaded again at every hit.
+    #[inline(always)]
     pub fn interaction(
         &self,
         tri: u32,
