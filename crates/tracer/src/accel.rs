@@ -195,7 +195,7 @@ impl Accel {
     }
 
     /// The closest hit with t in [tmin, tmax].
-    #[inline]
+    #[inline(always)]
     pub fn closest(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let ray = Ray::new(origin.into(), canonical(dir), tmin, tmax);

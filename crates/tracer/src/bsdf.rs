@@ -286,7 +286,7 @@ impl Bxdf for BsdfModel<'_> {
             BsdfModel::Btf(b) => b.eval(wo, wi),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         match self {
             BsdfModel::Gltf(b) => b.sample(wo, u, uc),

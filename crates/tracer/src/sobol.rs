@@ -354,7 +354,7 @@ impl ZSobolSampler {
     }
 
     /// A point in [0, 1)².
-    #[inline]
+    #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
         let (x, y) = if self.dimension < SOBOL_DIMENSIONS {
             let h = self.dimension_hash();
