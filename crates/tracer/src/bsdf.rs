@@ -408,8 +408,11 @@ impl Bsdf<'_> {
     /// A no-op for analytic models; never changes a value.
     #[inline]
     pub fn prefetch(&self, wo: Vec3, wi: Vec3) {
-        self.model
-            .prefetch(self.frame.to_local(wo), self.frame.to_local(wi));
+        match &self.model {
+            // Resident factors have nothing to load: skip the two frame transforms as well.
+            BsdfModel::Btf(b) if !b.prefetches() => {}
+            m => m.prefetch(self.frame.to_local(wo), self.frame.to_local(wi)),
+        }
     }
 
     /// [`Bsdf::sample`] that, for an expensive BSDF ([`Bsdf::is_expensive`]), leaves the value

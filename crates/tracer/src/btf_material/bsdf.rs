@@ -42,6 +42,13 @@ impl BtfBsdf<'_> {
             && !(self.bounced && self.material.indirect == BtfIndirect::Mean)
     }
 
+    /// Whether [`Bxdf::prefetch`] can load anything: decoded slices that evaluating reads
+    /// (resident factors have nothing to load).
+    #[inline]
+    pub fn prefetches(&self) -> bool {
+        !self.material.resident && self.reads_slices()
+    }
+
     /// Marks the vertex as reached by a bounce rather than a camera ray.
     pub fn set_bounced(&mut self, bounced: bool) {
         self.bounced = bounced;
@@ -72,7 +79,8 @@ impl BtfBsdf<'_> {
     #[inline]
     fn prefetch_slices(&self, wo: Vec3, wi: Vec3) {
         // Resident factors have nothing to load: skip the weights (the evaluation works them out).
-        if !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 || self.material.resident {
+        // Resident factors first: then the caller's frame transforms of ω_o and ω_i are dead.
+        if self.material.resident || !self.reads_slices() || wi.z <= 0.0 || wo.z <= 0.0 {
             return;
         }
         self.with_views(wo, |views| {

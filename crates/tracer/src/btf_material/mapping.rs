@@ -213,21 +213,24 @@ impl BtfMaterial {
             .is_multiple_of(TIMING_STRIDE)
             .then(std::time::Instant::now);
         let (texels, b) = (&at.taps.0, &at.taps.1);
-        let value = match self.filter {
-            // Every pair: from the two weight sets, without listing the pairs (the same value).
-            BtfFilter::Exact => self.btf.eval_weights(&lights, views, texels, b),
-            BtfFilter::Stochastic => {
-                let (pairs, n) = btf::combine(&lights, views);
-                self.with_read_set(&pairs[..n], seed, wi, |pairs| {
-                    self.btf.eval_taps(pairs, texels, b)
-                })
-            }
-        };
-        let value = match value {
+        let or_record = |r: Result<Vec3, btf::BtfError>| match r {
             Ok(v) => v,
             Err(e) => {
                 self.record_error(e.to_string());
                 Vec3::ZERO
+            }
+        };
+        let value = match (self.filter, self.btf.factors()) {
+            // Resident factors, every pair: straight to the kernel (infallible: no `Result`, whose
+            // copy of the value stalled on store forwarding).
+            (BtfFilter::Exact, Some(f)) => f.eval_weights(&lights, views, texels, b),
+            // Every pair: from the two weight sets, without listing the pairs (the same value).
+            (BtfFilter::Exact, None) => or_record(self.btf.eval_weights(&lights, views, texels, b)),
+            (BtfFilter::Stochastic, _) => {
+                let (pairs, n) = btf::combine(&lights, views);
+                or_record(self.with_read_set(&pairs[..n], seed, wi, |pairs| {
+                    self.btf.eval_taps(pairs, texels, b)
+                }))
             }
         };
         if let Some(start) = start {
