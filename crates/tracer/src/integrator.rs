@@ -95,15 +95,18 @@ impl Integrator<'_> {
         loop {
             counters.closest += 1;
             let hit = self.accel.closest(o, d, 0.0, f32::INFINITY);
-            if let Some((b, s)) = pending.take() {
-                beta *= b.value(&s) / s.pdf;
-                if beta == Vec3::ZERO || !beta.is_finite() {
-                    break;
-                }
-            }
+            // A deferred bounce's value is needed only if the ray sees something: a ray that
+            // escapes into a black environment ends the path whatever beta is, so its (expensive)
+            // evaluation is skipped. The same image: the value would only scale a zero.
             let Some(hit) = hit else {
                 let le = self.env.le(d);
                 if le != Vec3::ZERO {
+                    if let Some((b, s)) = pending.take() {
+                        beta *= b.value(&s) / s.pdf;
+                        if beta == Vec3::ZERO || !beta.is_finite() {
+                            break;
+                        }
+                    }
                     let w = if depth == 0 || !env_sampled {
                         1.0
                     } else {
@@ -113,6 +116,12 @@ impl Integrator<'_> {
                 }
                 break;
             };
+            if let Some((b, s)) = pending.take() {
+                beta *= b.value(&s) / s.pdf;
+                if beta == Vec3::ZERO || !beta.is_finite() {
+                    break;
+                }
+            }
             let si = scene.interaction(hit.triangle, hit.bary, hit.t, o, d);
             let Some(slot) = scene.materials.get(si.material as usize) else {
                 break;
