@@ -130,19 +130,24 @@ fn bench(c: &mut Criterion) {
             taps / raw_taps
         );
     }
-    // The kernel alone, dispatched (AVX2 + FMA where the CPU has them) against the portable
-    // loops over the same factors, interleaved in one run.
-    println!("\n  factors only (Factors::eval, taps made beforehand), dispatched vs portable:");
+    // The kernel alone, dispatched (AVX2 + FMA where the CPU has them, reading the half rows
+    // where F16C is there too) against the same kernels over the same values held as f32 and
+    // against the portable loops over the f32 rows (which would widen half rows in software),
+    // interleaved in one run.
+    println!(
+        "\n  factors only (Factors::eval, taps made beforehand), dispatched vs f32 rows vs portable:"
+    );
     for (name, b) in [
         ("same geometry", &small),
         ("UBO2014 geometry", &big),
         ("UBO2014, Ylog (model 11)", &big_log),
     ] {
         let f = b.factors().unwrap();
+        let g = f.to_f32_sides();
         let size = b.width() as f32;
         let trace = random_trace(4096, size, 17);
         let pre = prepared(b, &trace);
-        let (mut fast, mut port) = (f64::INFINITY, f64::INFINITY);
+        let (mut fast, mut full, mut port) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
             let (t, _) = per_call(n / 2, |i| {
                 let (pairs, k, (t, w)) = &pre[i % pre.len()];
@@ -151,13 +156,22 @@ fn bench(c: &mut Criterion) {
             fast = fast.min(t);
             let (t, _) = per_call(n / 2, |i| {
                 let (pairs, k, (t, w)) = &pre[i % pre.len()];
-                black_box(f.eval_portable(&pairs[..*k], t, w));
+                black_box(g.eval(&pairs[..*k], t, w));
+            });
+            full = full.min(t);
+            let (t, _) = per_call(n / 2, |i| {
+                let (pairs, k, (t, w)) = &pre[i % pre.len()];
+                black_box(g.eval_portable(&pairs[..*k], t, w));
             });
             port = port.min(t);
         }
         println!(
-            "  {name:<28} {} {fast:>6.1} ns/call, portable {port:>6.1} ns/call: {:.2}× faster ({:.2}× raw eval_taps)",
+            "  {name:<28} {} {fast:>6.1} ns/call ({} KiB), f32 rows ({}) {full:>6.1} ns/call ({} KiB): {:.2}× of f32; portable {port:>6.1} ns/call: {:.2}× faster ({:.2}× raw eval_taps)",
             f.kernel_name(),
+            f.bytes() >> 10,
+            g.kernel_name(),
+            g.bytes() >> 10,
+            fast / full,
             port / fast,
             fast / raw_taps
         );

@@ -59,8 +59,11 @@ pub struct FactoredInfo {
     pub scalar_sizes: Vec<u8>,
     /// Rotation matrices in the header.
     pub rotations: usize,
-    /// Bytes of the resident factors (f32, padded for the hot loop).
+    /// Bytes of the resident factors (padded for the hot loop), as held.
     pub factor_bytes: usize,
+    /// Whether the angular and the spatial factors are held as IEEE halves (else f32):
+    /// [`crate::Factors::half_sides`].
+    pub factor_halves: [bool; 2],
     /// The header's measurement setup text.
     pub measurement_setup: String,
     /// Pixels per millimetre.
@@ -84,6 +87,7 @@ pub fn describe(dir: &Path) -> Result<DatasetInfo, BtfError> {
             scalar_sizes: f.scalar_sizes().to_vec(),
             rotations: f.rotation_count(),
             factor_bytes: fac.bytes(),
+            factor_halves: fac.half_sides(),
             measurement_setup: f.meta().measurement_setup.clone(),
             ppmm: f.meta().ppmm,
             trailing_bytes: f.trailing_bytes(),
@@ -253,9 +257,11 @@ impl fmt::Display for DatasetInfo {
             )?;
             return write!(
                 f,
-                "memory    {} of factors, resident while rendering; --btf-cache does not apply \
-                 (slices are never expanded; decoded they would be {})",
+                "memory    {} of factors (angular/spatial held as {}/{}), resident while rendering; \
+                 --btf-cache does not apply (slices are never expanded; decoded they would be {})",
                 human_bytes(x.factor_bytes as u64),
+                ["f32", "half"][x.factor_halves[0] as usize],
+                ["f32", "half"][x.factor_halves[1] as usize],
                 human_bytes(self.decoded_bytes)
             );
         }

@@ -19,8 +19,9 @@ impl Factors {
         for ch in 0..3 {
             let (k, ao) = (self.k[ch], self.angular.offset[ch]);
             let mut gram = faer::Mat::<f64>::zeros(k, k);
+            let mut buf = [0f32; super::HALF_MAX];
             for r in 0..self.angular.rows() {
-                let a = &self.angular.row(r)[ao..ao + k];
+                let a = &self.angular.row_f32(r, &mut buf)[ao..ao + k];
                 for i in 0..k {
                     for j in 0..=i {
                         gram[(i, j)] += a[i] as f64 * a[j] as f64;
@@ -46,8 +47,9 @@ impl Factors {
         }
         let channels = 3 * m;
         let mut out = vec![0f32; texels * channels];
+        let mut buf = [0f32; super::HALF_MAX];
         for (texel, f) in out.chunks_exact_mut(channels).enumerate() {
-            let row = self.spatial.row(texel);
+            let row = self.spatial.row_f32(texel, &mut buf);
             for (ch, basis) in bases.iter().enumerate() {
                 let so = self.spatial.offset[ch];
                 let s = &row[so..so + self.k[ch]];

@@ -5,7 +5,11 @@
 //! Layout for the hot loop: every factor row holds the three channels' K values back to back,
 //! each padded with zeros to a multiple of 8 (`kp`), f32, and starts on a 64-byte cache line; a
 //! channel whose factor is shared by all channels (FMF's spatial or angular side) is stored once
-//! and read at offset 0. Linear colour models blend first — the angular rows by the up to 9
+//! and read at offset 0. A side whose values are all exactly IEEE halves (a file stored as
+//! half, as Bonn's and `compress`'s are) is held as halves instead where the CPU widens them in
+//! registers (F16C, with AVX2 and FMA; K ≤ 32), rows of whole 32-byte steps: the same values
+//! in half the bytes (the demo's two materials: 2 MiB → 1 MiB against a 512 KiB L2), and the
+//! same f32 arithmetic after the load, so the same results to the bit. Linear colour models blend first — the angular rows by the up to 9
 //! direction weights, the spatial rows by the 4 bilinear weights — and then take one K-long dot
 //! product per channel; logarithmic models decode every (pair, tap) product and blend the
 //! decoded values, as a raw dataset blends its decoded slices.
@@ -28,28 +32,46 @@ pub(crate) const LANES: usize = 8;
 /// Floats per cache line: rows start on one.
 const LINE: usize = 16;
 
-/// One cache line of factor values; the storage unit of a [`Side`], so rows are line-aligned.
+/// One cache line of factor values; the storage unit of a [`Side`], so rows are line-aligned
+/// (f32 sides) or the storage starts on a line (half sides).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(64))]
 struct Line([f32; LINE]);
 
+/// Halves per row step of a half side: a row is a whole number of 32-byte half lines, so a row
+/// of K = 16 × 3 channels (96 B) touches two cache lines wherever it starts, as a 128-byte
+/// line-aligned one would, at three quarters of the bytes (measured: DESIGN.md §12).
+const HALF_STEP: usize = 16;
+/// Most halves per row of a half side (3 channels × K = 32): half sides exist only for the
+/// specialised kernels' sizes.
+const HALF_MAX: usize = 96;
+
+/// A row's values widened to f32 ([`Side::row_f32`]), for the code off the hot path.
+type RowBuf = [f32; HALF_MAX];
+
 /// One side (angular or spatial) of a factorisation in the hot-loop layout.
 #[derive(Debug, Clone)]
 pub(crate) struct Side {
-    /// Row-major, `stride` floats per row.
+    /// Row-major, `stride` values per row: f32, or IEEE halves when `half`.
     lines: Vec<Line>,
     /// Rows held.
     rows: usize,
-    /// Floats per row: 3·kp, or kp when all channels share the side, rounded up to a line.
+    /// Values per row: 3·kp, or kp when all channels share the side, rounded up to a line of
+    /// f32 (16) or to [`HALF_STEP`] halves.
     pub stride: usize,
     /// Where channel c's kp values start in a row.
     pub offset: [usize; 3],
     /// Whether all channels share this side (stored once).
     pub shared: bool,
+    /// Whether the values are held as IEEE halves ([`Side::to_half`]), which only the F16C
+    /// kernels read directly.
+    half: bool,
+    /// Padded components per channel.
+    kp: usize,
 }
 
 impl Side {
-    /// An empty side of `rows` rows, per channel or shared.
+    /// An empty f32 side of `rows` rows, per channel or shared.
     pub fn zeros(rows: usize, kp: usize, shared: bool) -> Side {
         let used = if shared { kp } else { 3 * kp };
         let stride = used.div_ceil(LINE) * LINE;
@@ -59,22 +81,101 @@ impl Side {
             stride,
             offset: if shared { [0; 3] } else { [0, kp, 2 * kp] },
             shared,
+            half: false,
+            kp,
         }
     }
 
-    /// All values, row-major.
+    /// All values of an f32 side, row-major.
     #[inline(always)]
     pub fn data(&self) -> &[f32] {
+        assert!(!self.half, "factored BTF: f32 values of a half side");
         // SAFETY: `Line` is `repr(C)` over `[f32; LINE]`, so the lines are LINE·len contiguous f32.
         unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast(), self.lines.len() * LINE) }
     }
 
-    /// All values, row-major, for filling.
+    /// All values of an f32 side, row-major, for filling.
     pub fn data_mut(&mut self) -> &mut [f32] {
+        assert!(!self.half, "factored BTF: f32 values of a half side");
         // SAFETY: as in `data`, with the unique borrow of the lines.
         unsafe {
             std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast(), self.lines.len() * LINE)
         }
+    }
+
+    /// All values of a half side, row-major, as IEEE half bit patterns.
+    #[inline(always)]
+    pub fn halves(&self) -> &[u16] {
+        assert!(self.half, "factored BTF: halves of an f32 side");
+        // SAFETY: a line is 64 bytes of plain data, so 2·LINE contiguous u16 per line (`u16`'s
+        // alignment divides the lines').
+        unsafe {
+            std::slice::from_raw_parts(self.lines.as_ptr().cast(), self.lines.len() * 2 * LINE)
+        }
+    }
+
+    /// Whether the values are held as halves.
+    #[inline(always)]
+    pub fn is_half(&self) -> bool {
+        self.half
+    }
+
+    /// This f32 side held as IEEE halves, if every value (padding included) converts to a half
+    /// and back to the same f32 bits — a file stored in half precision, as Bonn's and
+    /// `compress`'s are — and `None` otherwise (then nothing may be rounded) or when the rows
+    /// are longer than [`HALF_MAX`]. The values are the same, in half the bytes.
+    pub fn to_half(&self) -> Option<Side> {
+        if self.half {
+            return Some(self.clone());
+        }
+        let used = if self.shared { self.kp } else { 3 * self.kp };
+        if used > HALF_MAX {
+            return None;
+        }
+        let stride = used.div_ceil(HALF_STEP) * HALF_STEP;
+        let mut side = Side {
+            lines: vec![Line::default(); (self.rows * stride).div_ceil(2 * LINE)],
+            rows: self.rows,
+            stride,
+            offset: self.offset,
+            shared: self.shared,
+            half: true,
+            kp: self.kp,
+        };
+        let data = self.data();
+        // SAFETY: as in `halves`, with the unique borrow of the new side's lines.
+        let out: &mut [u16] = unsafe {
+            std::slice::from_raw_parts_mut(
+                side.lines.as_mut_ptr().cast(),
+                side.lines.len() * 2 * LINE,
+            )
+        };
+        for r in 0..self.rows {
+            let row = &data[r * self.stride..r * self.stride + used];
+            for (o, &v) in out[r * stride..r * stride + used].iter_mut().zip(row) {
+                let h = half::f16::from_f32(v);
+                if h.to_f32().to_bits() != v.to_bits() {
+                    return None;
+                }
+                *o = h.to_bits();
+            }
+        }
+        Some(side)
+    }
+
+    /// This side held as f32 (the same values, widened exactly).
+    pub fn to_f32(&self) -> Side {
+        if !self.half {
+            return self.clone();
+        }
+        let mut side = Side::zeros(self.rows, self.kp, self.shared);
+        let stride = side.stride;
+        let mut buf = [0f32; HALF_MAX];
+        for r in 0..self.rows {
+            let row = self.row_f32(r, &mut buf);
+            side.data_mut()[r * stride..r * stride + row.len()].copy_from_slice(row);
+        }
+        side
     }
 
     /// Rows held.
@@ -83,9 +184,26 @@ impl Side {
         self.rows
     }
 
+    /// Row `r` of an f32 side.
     #[inline(always)]
-    fn row(&self, r: usize) -> &[f32] {
+    pub fn row(&self, r: usize) -> &[f32] {
         &self.data()[r * self.stride..(r + 1) * self.stride]
+    }
+
+    /// Row `r`'s `stride` values as f32: borrowed from an f32 side, widened into `buf` from a
+    /// half side (exactly). For the code off the hot path, which the kernels' layouts need not
+    /// concern.
+    #[inline]
+    pub fn row_f32<'a>(&'a self, r: usize, buf: &'a mut RowBuf) -> &'a [f32] {
+        if self.half {
+            let row = &self.halves()[r * self.stride..(r + 1) * self.stride];
+            for (o, &h) in buf.iter_mut().zip(row) {
+                *o = half::f16::from_bits(h).to_f32();
+            }
+            &buf[..self.stride]
+        } else {
+            &self.data()[r * self.stride..(r + 1) * self.stride]
+        }
     }
 
     /// Bytes held.
@@ -126,15 +244,53 @@ impl Factors {
         self.model
     }
 
-    /// Bytes of the resident factors.
+    /// Bytes of the resident factors, as held (halves or f32, [`Factors::half_sides`]).
     pub fn bytes(&self) -> usize {
         self.angular.bytes()
             + self.spatial.bytes()
             + self.cos_light.as_ref().map_or(0, |c| c.len() * 4)
     }
 
-    /// The name of the evaluation kernel in use (`"avx2+fma"`, `"portable"`), for `info` and
-    /// benchmarks.
+    /// Whether the angular and the spatial side are held as IEEE halves (else f32).
+    pub fn half_sides(&self) -> [bool; 2] {
+        [self.angular.is_half(), self.spatial.is_half()]
+    }
+
+    /// Holds each side whose values are all exactly halves as halves, where the CPU widens them
+    /// in registers (AVX2, FMA and F16C, K ≤ 32: [`Kernels::half_supported`]), and reselects
+    /// the kernels: the same values and the same f32 arithmetic after the load, so the same
+    /// results to the bit, from half the bytes (the factors of the demo's two materials were
+    /// 2 MiB against a 512 KiB L2 per core). A side with any other value stays f32.
+    pub(crate) fn pack_half(&mut self) {
+        if !Kernels::half_supported(self.kp) {
+            return;
+        }
+        if let Some(a) = self.angular.to_half() {
+            self.angular = a;
+        }
+        if let Some(s) = self.spatial.to_half() {
+            self.spatial = s;
+        }
+        self.reselect();
+    }
+
+    /// These factors with both sides held as f32 (the same values, the f32 kernels): the
+    /// baseline the benchmark and the tests compare the half layout with.
+    pub fn to_f32_sides(&self) -> Factors {
+        let mut f = self.clone();
+        f.angular = f.angular.to_f32();
+        f.spatial = f.spatial.to_f32();
+        f.reselect();
+        f
+    }
+
+    /// The kernels for the current layout.
+    fn reselect(&mut self) {
+        self.kernels = Kernels::select(self.kp, &self.angular, &self.spatial);
+    }
+
+    /// The name of the evaluation kernel in use (`"avx2+fma"`, `"avx2+fma+f16c"`, `"portable"`),
+    /// for `info` and benchmarks.
     pub fn kernel_name(&self) -> &'static str {
         self.kernels.name
     }
@@ -229,7 +385,9 @@ impl Factors {
     /// The decoded value of angular row `ar` at spatial row `sr` (before the cosine).
     #[inline]
     fn texel_rows(&self, ar: usize, sr: usize) -> [f32; 3] {
-        let (a, s, kp) = (self.angular.row(ar), self.spatial.row(sr), self.kp);
+        let (mut abuf, mut sbuf) = ([0f32; HALF_MAX], [0f32; HALF_MAX]);
+        let a = self.angular.row_f32(ar, &mut abuf);
+        let (s, kp) = (self.spatial.row_f32(sr, &mut sbuf), self.kp);
         let mut c = [0f32; 3];
         for (ch, out) in c.iter_mut().enumerate() {
             let ao = self.angular.offset[ch];
@@ -266,15 +424,16 @@ impl Factors {
         let mut table = vec![Vec3::ZERO; self.lights * views];
         if self.model.is_linear() {
             let mut mean = vec![0f64; self.spatial.stride];
+            let mut buf = [0f32; HALF_MAX];
             for r in 0..n {
-                for (m, &v) in mean.iter_mut().zip(self.spatial.row(r)) {
+                for (m, &v) in mean.iter_mut().zip(self.spatial.row_f32(r, &mut buf)) {
                     *m += v as f64;
                 }
             }
             let mean: Vec<f32> = mean.iter().map(|&m| (m / n as f64) as f32).collect();
             for l in 0..self.lights as u32 {
                 for v in 0..views as u32 {
-                    let a = self.angular.row(self.angular_row(l, v));
+                    let a = self.angular.row_f32(self.angular_row(l, v), &mut buf);
                     let mut c = [0f32; 3];
                     for (ch, out) in c.iter_mut().enumerate() {
                         let (ao, so) = (self.angular.offset[ch], self.spatial.offset[ch]);

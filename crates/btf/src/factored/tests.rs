@@ -1,6 +1,7 @@
 //! The dispatched kernels against a plain scalar decode of random factors: every colour model,
 //! per-channel and shared sides, K from 1 to 40 (specialised and generic kernels), cosine flag
-//! 0 and 1, wrapped texels, 1 to 9 pairs.
+//! 0 and 1, wrapped texels, 1 to 9 pairs; and the half layout ([`Factors::pack_half`])
+//! against the f32 layout of the same values, to the bit.
 
 use super::*;
 use proptest::prelude::*;
@@ -29,6 +30,11 @@ struct Case {
     width: u32,
     height: u32,
     seed: u64,
+    /// Which sides (angular, spatial) hold only values that are exactly halves.
+    half: [bool; 2],
+    /// A side (0 angular, 1 spatial) given one value that is not a half, at this index into
+    /// its used values.
+    poison: Option<(usize, usize)>,
 }
 
 fn model(code: i32, r: &mut Rng) -> ColorModel {
@@ -47,26 +53,43 @@ fn build(c: &Case) -> Factors {
     let model = model(c.model, &mut r);
     // Logarithmic models exponentiate the dot products: keep them moderate.
     let scale = if model.is_linear() { 1.0 } else { 0.3 };
-    let mut fill = |rows: usize, shared: bool| {
+    let mut fill = |which: usize, rows: usize, shared: bool| {
         let mut side = Side::zeros(rows, kp, shared);
         let (stride, offset) = (side.stride, side.offset);
         let data = side.data_mut();
+        let mut used = Vec::new();
         for row in 0..rows {
             for ch in 0..if shared { 1 } else { 3 } {
                 for i in 0..k[ch] {
-                    data[row * stride + offset[ch] + i] = scale * r.f();
+                    let v = scale * r.f();
+                    let at = row * stride + offset[ch] + i;
+                    data[at] = if c.half[which] {
+                        half::f16::from_f32(v).to_f32()
+                    } else {
+                        v
+                    };
+                    used.push(at);
                 }
             }
         }
+        if let Some((side_index, i)) = c.poison
+            && side_index == which
+        {
+            // Halfway between two halves: not one itself.
+            let at = used[i % used.len()];
+            let h = half::f16::from_f32(data[at]);
+            let next = half::f16::from_bits(h.to_bits() + 1).to_f32();
+            data[at] = 0.5 * (h.to_f32() + next);
+        }
         side
     };
-    let angular = fill(c.lights * c.views, c.sharing == 1);
-    let spatial = fill(c.width as usize * c.height as usize, c.sharing == 2);
+    let angular = fill(0, c.lights * c.views, c.sharing & 1 == 1);
+    let spatial = fill(1, c.width as usize * c.height as usize, c.sharing & 2 == 2);
     let cos_light = (!c.cosine_flag).then(|| (0..c.lights).map(|_| r.f().abs()).collect());
-    Factors {
+    let mut f = Factors {
         k,
         kp,
-        kernels: Kernels::select(kp, angular.shared, spatial.shared),
+        kernels: Kernels::select(kp, &angular, &spatial),
         angular,
         spatial,
         model,
@@ -74,7 +97,9 @@ fn build(c: &Case) -> Factors {
         lights: c.lights,
         width: c.width,
         height: c.height,
-    }
+    };
+    f.pack_half();
+    f
 }
 
 /// Σ_pairs Σ_taps w · b · decode(Σ_i a_i s_i), straight from the stored values, in f64 sums,
@@ -85,6 +110,7 @@ fn reference(
     texels: &[(u32, u32); 4],
     b: &[f32; 4],
 ) -> ([f64; 3], f64) {
+    let f = &f.to_f32_sides();
     let (a, s) = (f.angular.data(), f.spatial.data());
     let mut out = [0f64; 3];
     let mut mag = 0f64;
@@ -130,10 +156,16 @@ fn case() -> impl Strategy<Value = Case> {
         prop::sample::select(vec![0, 1, 3, 4, 9, 10, 11, 12]),
         any::<bool>(),
         (1usize..6, 1usize..6, 1u32..6, 1u32..6),
-        any::<u64>(),
+        (any::<u64>(), any::<[bool; 2]>()),
     )
         .prop_map(
-            |((k0, k1, k2, sharing), model, cosine_flag, (lights, views, width, height), seed)| {
+            |(
+                (k0, k1, k2, sharing),
+                model,
+                cosine_flag,
+                (lights, views, width, height),
+                (seed, half),
+            )| {
                 Case {
                     k: [k0, k1, k2],
                     sharing,
@@ -144,6 +176,51 @@ fn case() -> impl Strategy<Value = Case> {
                     width,
                     height,
                     seed,
+                    half,
+                    poison: None,
+                }
+            },
+        )
+}
+
+/// Cases for the half layout: every specialised padded K (8, 16, 24, 32: each channel's K
+/// within 7 of it), every sharing (both shared too), each side of half values or not, and now
+/// and then one value that is not a half.
+fn half_case() -> impl Strategy<Value = Case> {
+    (
+        (
+            prop::sample::select(vec![8usize, 16, 24, 32]),
+            [0usize..8, 0usize..8],
+            0u8..4,
+        ),
+        prop::sample::select(vec![0, 1, 3, 4, 9, 10, 11, 12]),
+        any::<bool>(),
+        (1usize..6, 1usize..6, 1u32..6, 1u32..6),
+        (any::<u64>(), any::<[bool; 2]>()),
+        prop::option::weighted(0.25, (0usize..2, any::<usize>())),
+    )
+        .prop_map(
+            |(
+                (kp, [d1, d2], sharing),
+                model,
+                cosine_flag,
+                (lights, views, width, height),
+                (seed, half),
+                poison,
+            )| {
+                // Channel 0 at kp exactly (shared sides use its K), so the padded size is kp.
+                Case {
+                    k: [kp, kp - d1, kp - d2],
+                    sharing,
+                    model,
+                    cosine_flag,
+                    lights,
+                    views,
+                    width,
+                    height,
+                    seed,
+                    half,
+                    poison,
                 }
             },
         )
@@ -191,16 +268,25 @@ fn avx2_kernels_chosen_where_available() {
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         for kp in [8, 16, 24, 32] {
             for (a, s) in [(false, false), (true, false), (false, true)] {
-                assert_eq!(Kernels::select(kp, a, s).name, "avx2+fma", "kp {kp}");
+                let (sa, ss) = (Side::zeros(2, kp, a), Side::zeros(2, kp, s));
+                assert_eq!(Kernels::select(kp, &sa, &ss).name, "avx2+fma", "kp {kp}");
+                if std::arch::is_x86_feature_detected!("f16c") {
+                    assert!(Kernels::half_supported(kp));
+                    let (ha, hs) = (sa.to_half().unwrap(), ss.to_half().unwrap());
+                    for (x, y) in [(&ha, &ss), (&sa, &hs), (&ha, &hs)] {
+                        assert_eq!(Kernels::select(kp, x, y).name, "avx2+fma+f16c", "kp {kp}");
+                    }
+                }
             }
         }
-        assert_eq!(
-            Kernels::select(40, false, false).name,
-            "avx2+fma (generic K)"
-        );
+        assert!(!Kernels::half_supported(40));
+        let s40 = Side::zeros(2, 40, false);
+        assert_eq!(Kernels::select(40, &s40, &s40).name, "avx2+fma (generic K)");
         return;
     }
-    assert_eq!(Kernels::select(16, false, false).name, "portable");
+    assert!(!Kernels::half_supported(16));
+    let s16 = Side::zeros(2, 16, false);
+    assert_eq!(Kernels::select(16, &s16, &s16).name, "portable");
 }
 
 /// Rows start on cache lines, whatever K.
@@ -214,6 +300,12 @@ fn rows_are_line_aligned() {
             for r in 0..5 {
                 assert_eq!(side.row(r).as_ptr() as usize % 64, 0);
             }
+            // Half rows are whole 32-byte steps from a line-aligned start.
+            if let Some(h) = side.to_half() {
+                assert_eq!(h.stride % HALF_STEP, 0);
+                assert_eq!(h.halves().as_ptr() as usize % 64, 0);
+                assert!(h.stride >= if shared { kp } else { 3 * kp });
+            }
         }
     }
 }
@@ -225,6 +317,7 @@ proptest! {
     #[test]
     fn spatial_features_keep_distances_over_all_slices(c in case(), t1 in 0u32..25, t2 in 0u32..25) {
         let f = build(&c);
+        let g = f.to_f32_sides();
         let kmin = *f.k.iter().min().unwrap();
         let (channels, feats) = f.spatial_features(kmin).unwrap();
         prop_assert_eq!(channels, 3 * kmin);
@@ -237,11 +330,11 @@ proptest! {
             let fj = &feats[j * channels + ch * kmin..j * channels + (ch + 1) * kmin];
             let got: f64 = fi.iter().zip(fj).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum();
             let (ao, so) = (f.angular.offset[ch], f.spatial.offset[ch]);
-            let (si, sj) = (f.spatial.row(i), f.spatial.row(j));
+            let (si, sj) = (g.spatial.row(i), g.spatial.row(j));
             let mut want = 0f64;
             let mut scale = 0f64;
-            for r in 0..f.angular.rows() {
-                let a = f.angular.row(r);
+            for r in 0..g.angular.rows() {
+                let a = g.angular.row(r);
                 let (mut di, mut dj) = (0f64, 0f64);
                 for q in 0..kmin {
                     di += a[ao + q] as f64 * si[so + q] as f64;
@@ -280,5 +373,54 @@ proptest! {
             want.to_array().map(f32::to_bits),
             "{}: {:?} vs {:?} for {:?}", f.kernel_name(), got, want, c
         );
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    /// A side of half values is held as halves where the CPU reads them (AVX2, FMA, F16C), a
+    /// side with one value that is not a half stays f32, and either way `eval` and
+    /// `eval_weights` give what the f32 layout of the same values gives, to the bit, through
+    /// every specialised kernel (and the portable loops); `texel` and `mean_table` too.
+    #[test]
+    fn half_rows_equal_f32_rows(
+        c in half_case(),
+        picks in prop::collection::vec((0u32..100, 0u32..100, 0f32..1.0), 1..=9),
+        lw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        vw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        taps in prop::array::uniform4((0u32..20, 0u32..20, 0f32..1.0)),
+    ) {
+        let f = build(&c);
+        let supported = Kernels::half_supported(f.kp);
+        let want = [0, 1].map(|s| supported && c.half[s] && c.poison.is_none_or(|(p, _)| p != s));
+        prop_assert_eq!(f.half_sides(), want, "{:?}", c);
+        let g = f.to_f32_sides();
+        prop_assert_eq!(g.half_sides(), [false; 2]);
+        prop_assert!(f.bytes() <= g.bytes());
+        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let pairs: Vec<_> = picks
+            .iter()
+            .map(|&(l, v, w)| (l % c.lights as u32, v % c.views as u32, w))
+            .collect();
+        let lights = lw.map(|(l, w)| (l % c.lights as u32, w));
+        let views = vw.map(|(v, w)| (v % c.views as u32, w));
+        let texels = taps.map(|(x, y, _)| (x, y));
+        let b = taps.map(|(_, _, w)| w);
+        prop_assert_eq!(
+            bits(f.eval(&pairs, &texels, &b)), bits(g.eval(&pairs, &texels, &b)),
+            "{} vs {} for {:?}", f.kernel_name(), g.kernel_name(), c
+        );
+        prop_assert_eq!(
+            bits(f.eval_weights(&lights, &views, &texels, &b)),
+            bits(g.eval_weights(&lights, &views, &texels, &b)),
+            "{} vs {} for {:?}", f.kernel_name(), g.kernel_name(), c
+        );
+        prop_assert_eq!(
+            bits(f.eval_portable(&pairs, &texels, &b)), bits(g.eval_portable(&pairs, &texels, &b))
+        );
+        let (l, v) = (pairs[0].0, pairs[0].1);
+        prop_assert_eq!(f.texel(l, v, texels[0].0, texels[0].1), g.texel(l, v, texels[0].0, texels[0].1));
+        let (mf, mg) = (f.mean_table(c.views), g.mean_table(c.views));
+        prop_assert_eq!(mf.into_iter().map(bits).collect::<Vec<_>>(), mg.into_iter().map(bits).collect::<Vec<_>>());
     }
 }

@@ -23,7 +23,8 @@ pub use reader::{Layout, MAX_BTF_FILE_BYTES, MetaData};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// A Bonn `.btf` file: its header and its factors, resident as f32.
+/// A Bonn `.btf` file: its header and its factors, resident as f32, or as IEEE halves where
+/// every value of a side is one and the CPU widens them in registers ([`Factors::half_sides`]).
 pub struct Ubo2014File {
     path: PathBuf,
     signature: &'static str,
@@ -127,8 +128,8 @@ impl Ubo2014File {
         let cos_light = (!p.meta.cosine_flag)
             .then(|| lights.directions().iter().map(|d| d.z.max(0.0)).collect());
         let scalar_sizes = p.factors.iter().map(|f| f.scalar_size).collect();
-        let kernels = Kernels::select(kp, angular.shared, spatial.shared);
-        let factors = Factors {
+        let kernels = Kernels::select(kp, &angular, &spatial);
+        let mut factors = Factors {
             k,
             kp,
             angular,
@@ -140,6 +141,8 @@ impl Ubo2014File {
             height: p.height,
             kernels,
         };
+        // A file stored as half (Bonn's, `compress`'s) is held as half where the CPU reads it.
+        factors.pack_half();
         Ok(Ubo2014File {
             path: path.to_path_buf(),
             signature: p.signature,

@@ -1,10 +1,12 @@
 //! AVX2 + FMA kernels, specialised at compile time to the number of 8-float blocks per channel
-//! (`KB`, K ≤ 32) and to how many channels each side stores (`AC`, `SC`: 3, or 1 when shared),
-//! so that the blended rows of a linear model (up to 2 × 12 registers) stay in registers and the
-//! loops unroll; nothing is cleared or stored per call. Handed out by [`select`] only after the
-//! CPU was found to have both features.
+//! (`KB`, K ≤ 32), to how many channels each side stores (`AC`, `SC`: 3, or 1 when shared) and
+//! to how each side holds its values (`A`, `S`: f32, or IEEE halves widened on load by F16C's
+//! `vcvtph2ps`, exactly, before the same f32 arithmetic), so that the blended rows of a linear
+//! model (up to 2 × 12 registers) stay in registers and the loops unroll; nothing is cleared or
+//! stored per call. Handed out by [`select`] only after the CPU was found to have AVX2 and FMA,
+//! and F16C for a half side.
 
-use super::super::{Factors, LANES};
+use super::super::{Factors, LANES, Side};
 use super::{DecodedFn, Kernels, LinearFn, LinearWeightsFn, portable};
 use crate::directions::{Weights3, combine};
 use glam::Vec3;
@@ -13,56 +15,172 @@ use std::arch::x86_64::*;
 /// Most 8-float blocks a specialised kernel holds per side (3 channels × K = 32).
 const MAX_BLOCKS: usize = 12;
 
-/// The kernels for `kp` padded components (AVX2 and FMA present).
-pub(super) fn select(kp: usize, angular_shared: bool, spatial_shared: bool) -> Kernels {
+/// Whether a specialised kernel exists for `kp` padded components.
+pub(super) fn specialised(kp: usize) -> bool {
+    kp.is_multiple_of(LANES) && (1..=MAX_BLOCKS / 3).contains(&(kp / LANES))
+}
+
+/// How a side's rows hold their values: f32, or u16 for IEEE halves.
+trait Elem: Copy {
+    /// Whether these are halves (read with F16C).
+    const HALF: bool;
+
+    /// The side's values, row-major; panics if the side holds the other type, so a kernel
+    /// never reads one layout as the other.
+    fn values(side: &Side) -> &[Self];
+
+    /// The 8 values at `p` as f32, exactly.
+    ///
+    /// # Safety
+    /// 8 values are readable at `p`, and the CPU has AVX2 (and F16C for halves).
+    unsafe fn load8(p: *const Self) -> __m256;
+}
+
+impl Elem for f32 {
+    const HALF: bool = false;
+
+    #[inline(always)]
+    fn values(side: &Side) -> &[f32] {
+        side.data()
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load8(p: *const f32) -> __m256 {
+        // SAFETY: the caller's.
+        unsafe { _mm256_loadu_ps(p) }
+    }
+}
+
+impl Elem for u16 {
+    const HALF: bool = true;
+
+    #[inline(always)]
+    fn values(side: &Side) -> &[u16] {
+        side.halves()
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma,f16c")]
+    unsafe fn load8(p: *const u16) -> __m256 {
+        // SAFETY: the caller's (16 bytes readable).
+        unsafe { _mm256_cvtph_ps(_mm_loadu_si128(p.cast())) }
+    }
+}
+
+/// The kernels for `kp` padded components (AVX2 and FMA present, F16C too if either side is
+/// half: `half` = [angular, spatial]).
+pub(super) fn select(
+    kp: usize,
+    angular_shared: bool,
+    spatial_shared: bool,
+    half: [bool; 2],
+) -> Kernels {
     macro_rules! pick {
         ($($kb:literal),*) => {
             match (kp / LANES, angular_shared, spatial_shared) {
                 $(
-                    ($kb, false, false) => Some(entries::<$kb, 3, 3>()),
-                    ($kb, true, false) => Some(entries::<$kb, 1, 3>()),
-                    ($kb, false, true) => Some(entries::<$kb, 3, 1>()),
-                    ($kb, true, true) => Some(entries::<$kb, 1, 1>()),
+                    ($kb, false, false) => Some(by_layout::<$kb, 3, 3>(half)),
+                    ($kb, true, false) => Some(by_layout::<$kb, 1, 3>(half)),
+                    ($kb, false, true) => Some(by_layout::<$kb, 3, 1>(half)),
+                    ($kb, true, true) => Some(by_layout::<$kb, 1, 1>(half)),
                 )*
                 _ => None,
             }
         };
     }
-    match pick!(1, 2, 3, 4) {
+    let picked = if specialised(kp) {
+        pick!(1, 2, 3, 4)
+    } else {
+        None
+    };
+    match picked {
         Some((linear, linear_weights, decoded)) => Kernels {
             linear,
             linear_weights,
             decoded,
-            name: "avx2+fma",
+            name: if half[0] || half[1] {
+                "avx2+fma+f16c"
+            } else {
+                "avx2+fma"
+            },
         },
-        None => Kernels {
-            linear: linear_any_entry,
-            linear_weights: linear_weights_any_entry,
-            decoded: decoded_any_entry,
-            name: "avx2+fma (generic K)",
-        },
+        None => {
+            // Half sides exist only for the specialised sizes (`Kernels::half_supported`).
+            assert!(half == [false; 2], "factored BTF: half rows of K = {kp}");
+            Kernels {
+                linear: linear_any_entry,
+                linear_weights: linear_weights_any_entry,
+                decoded: decoded_any_entry,
+                name: "avx2+fma (generic K)",
+            }
+        }
     }
 }
 
-fn entries<const KB: usize, const AC: usize, const SC: usize>()
+fn by_layout<const KB: usize, const AC: usize, const SC: usize>(
+    half: [bool; 2],
+) -> (LinearFn, LinearWeightsFn, DecodedFn) {
+    match half {
+        [false, false] => entries::<KB, AC, SC, f32, f32>(),
+        [true, false] => entries::<KB, AC, SC, u16, f32>(),
+        [false, true] => entries::<KB, AC, SC, f32, u16>(),
+        [true, true] => entries::<KB, AC, SC, u16, u16>(),
+    }
+}
+
+fn entries<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>()
 -> (LinearFn, LinearWeightsFn, DecodedFn) {
     (
-        linear_entry::<KB, AC, SC>,
-        linear_weights_entry::<KB, AC, SC>,
-        decoded_entry::<KB, AC, SC>,
+        linear_entry::<KB, AC, SC, A, S>,
+        linear_weights_entry::<KB, AC, SC, A, S>,
+        decoded_entry::<KB, AC, SC, A, S>,
     )
 }
 
-fn linear_weights_entry<const KB: usize, const AC: usize, const SC: usize>(
-    f: &Factors,
-    lights: &Weights3,
-    views: &Weights3,
-    texels: &[(u32, u32); 4],
-    b: &[f32; 4],
-) -> ([f32; 3], f32) {
-    // SAFETY: `select` hands this out only after detecting AVX2 and FMA.
-    unsafe { linear_weights::<KB, AC, SC>(f, lights, views, texels, b) }
+/// The plain function a [`Kernels`] entry points at, for a kernel body generic over the layout:
+/// it calls the body through a wrapper compiled with AVX2 + FMA, or with F16C too when either
+/// side is half (the body is inlined into the wrapper, and the loads' conversions with it).
+macro_rules! entry {
+    ($entry:ident => $body:ident($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+        fn $entry<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
+            $($arg: $ty),*
+        ) -> $ret {
+            #[target_feature(enable = "avx2,fma")]
+            fn plain<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
+                $($arg: $ty),*
+            ) -> $ret {
+                $body::<KB, AC, SC, A, S>($($arg),*)
+            }
+            #[target_feature(enable = "avx2,fma,f16c")]
+            fn half<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
+                $($arg: $ty),*
+            ) -> $ret {
+                $body::<KB, AC, SC, A, S>($($arg),*)
+            }
+            if A::HALF || S::HALF {
+                // SAFETY: `select` hands out a half layout only for sides made by
+                // `Side::to_half`, which `Factors::pack_half` calls only after
+                // `Kernels::half_supported` detected AVX2, FMA and F16C (and `Kernels::select`
+                // checks it again).
+                unsafe { half::<KB, AC, SC, A, S>($($arg),*) }
+            } else {
+                // SAFETY: `select` hands this out only after detecting AVX2 and FMA.
+                unsafe { plain::<KB, AC, SC, A, S>($($arg),*) }
+            }
+        }
+    };
 }
+
+entry!(linear_entry => linear(
+    f: &Factors, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4], b: &[f32; 4]
+) -> ([f32; 3], f32));
+entry!(linear_weights_entry => linear_weights(
+    f: &Factors, lights: &Weights3, views: &Weights3, texels: &[(u32, u32); 4], b: &[f32; 4]
+) -> ([f32; 3], f32));
+entry!(decoded_entry => decoded(
+    f: &Factors, pairs: &[(u32, u32, f32)], texels: &[(u32, u32); 4], b: &[f32; 4]
+) -> Vec3);
 
 fn linear_weights_any_entry(
     f: &Factors,
@@ -72,28 +190,8 @@ fn linear_weights_any_entry(
     b: &[f32; 4],
 ) -> ([f32; 3], f32) {
     let (pairs, n) = combine(lights, views);
-    // SAFETY: as in `linear_weights_entry`.
-    unsafe { linear_any(f, &pairs[..n], texels, b) }
-}
-
-fn linear_entry<const KB: usize, const AC: usize, const SC: usize>(
-    f: &Factors,
-    pairs: &[(u32, u32, f32)],
-    texels: &[(u32, u32); 4],
-    b: &[f32; 4],
-) -> ([f32; 3], f32) {
     // SAFETY: `select` hands this out only after detecting AVX2 and FMA.
-    unsafe { linear::<KB, AC, SC>(f, pairs, texels, b) }
-}
-
-fn decoded_entry<const KB: usize, const AC: usize, const SC: usize>(
-    f: &Factors,
-    pairs: &[(u32, u32, f32)],
-    texels: &[(u32, u32); 4],
-    b: &[f32; 4],
-) -> Vec3 {
-    // SAFETY: as in `linear_entry`.
-    unsafe { decoded::<KB, AC, SC>(f, pairs, texels, b) }
+    unsafe { linear_any(f, &pairs[..n], texels, b) }
 }
 
 fn linear_any_entry(
@@ -102,7 +200,7 @@ fn linear_any_entry(
     texels: &[(u32, u32); 4],
     b: &[f32; 4],
 ) -> ([f32; 3], f32) {
-    // SAFETY: as in `linear_entry`.
+    // SAFETY: as in `linear_weights_any_entry`.
     unsafe { linear_any(f, pairs, texels, b) }
 }
 
@@ -112,7 +210,7 @@ fn decoded_any_entry(
     texels: &[(u32, u32); 4],
     b: &[f32; 4],
 ) -> Vec3 {
-    // SAFETY: as in `linear_entry`.
+    // SAFETY: as in `linear_weights_any_entry`.
     unsafe { decoded_any(f, pairs, texels, b) }
 }
 
@@ -144,30 +242,68 @@ const fn block<const KB: usize>(c: usize, ch: usize) -> usize {
     if c == 3 { ch * KB } else { 0 }
 }
 
+/// `acc[j] += w · row[j]` for the first `blocks` 8-value blocks of the row at `p`: one FMA
+/// per block, in block order (what every linear kernel does per blended row, so that they
+/// blend alike to the bit).
+///
+/// # Safety
+/// `blocks · 8` values are readable at `p`; the CPU has what `E::load8` needs.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn accumulate<E: Elem>(acc: &mut [__m256; MAX_BLOCKS], blocks: usize, w: f32, p: *const E) {
+    let w = _mm256_set1_ps(w);
+    for (j, acc) in acc.iter_mut().enumerate().take(blocks) {
+        // SAFETY: within the `blocks · 8` values (the caller's).
+        let v = unsafe { E::load8(p.add(j * LANES)) };
+        *acc = _mm256_fmadd_ps(w, v, *acc);
+    }
+}
+
+/// The per-channel dot products of the blended angular and spatial rows: per channel one
+/// product and `KB − 1` FMAs over its blocks, then the lane sum.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn channel_dots<const KB: usize, const AC: usize, const SC: usize>(
+    acc_a: &[__m256; MAX_BLOCKS],
+    acc_s: &[__m256; MAX_BLOCKS],
+) -> [f32; 3] {
+    let mut c = [0f32; 3];
+    for (ch, out) in c.iter_mut().enumerate() {
+        let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
+        let mut d = _mm256_mul_ps(acc_a[ai], acc_s[si]);
+        for j in 1..KB {
+            d = _mm256_fmadd_ps(acc_a[ai + j], acc_s[si + j], d);
+        }
+        *out = hsum(d);
+    }
+    c
+}
+
 /// Blend the angular rows by the pair weights and the spatial rows by the tap weights in
 /// registers, then one dot product per channel.
+#[inline]
 #[target_feature(enable = "avx2,fma")]
-fn linear<const KB: usize, const AC: usize, const SC: usize>(
+fn linear<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
     f: &Factors,
     pairs: &[(u32, u32, f32)],
     texels: &[(u32, u32); 4],
     b: &[f32; 4],
 ) -> ([f32; 3], f32) {
     const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
-    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
-    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    let (a_base, sa) = (A::values(&f.angular).as_ptr(), f.angular.stride);
+    let (s_base, ss) = (S::values(&f.spatial).as_ptr(), f.spatial.stride);
     debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
     // Every row's address first, and a prefetch of all their lines, so that the (up to 13)
     // rows' cache misses overlap instead of queueing behind each other's arithmetic.
     // SAFETY: `spatial_row` wraps into [0, width·height) = the side's rows, and a row holds
-    // `stride` ≥ SC·KB·LANES floats.
+    // `stride` ≥ SC·KB·LANES values.
     let srows = texels.map(|(x, y)| unsafe { s_base.add(f.spatial_row(x, y) * ss) });
     let mut arows = [(a_base, 0f32); 9];
     let mut wsum = 0.0f32;
     for (slot, &(l, v, w)) in arows.iter_mut().zip(pairs) {
         let w = f.pair_weight(l, w);
         wsum += w;
-        // SAFETY: `angular_row` checks the row is in range; a row holds ≥ AC·KB·LANES floats.
+        // SAFETY: `angular_row` checks the row is in range; a row holds ≥ AC·KB·LANES values.
         *slot = (unsafe { a_base.add(f.angular_row(l, v) * sa) }, w);
     }
     let n = pairs.len().min(9);
@@ -179,32 +315,15 @@ fn linear<const KB: usize, const AC: usize, const SC: usize>(
     }
     let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
     for (&p, &bw) in srows.iter().zip(b) {
-        let w = _mm256_set1_ps(bw);
-        for (j, acc) in acc_s.iter_mut().enumerate().take(SC * KB) {
-            // SAFETY: within the row (above).
-            let v = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
-            *acc = _mm256_fmadd_ps(w, v, *acc);
-        }
+        // SAFETY: within the row (above); the CPU features are the caller's.
+        unsafe { accumulate(&mut acc_s, SC * KB, bw, p) };
     }
     let mut acc_a = [_mm256_setzero_ps(); MAX_BLOCKS];
     for &(p, w) in &arows[..n] {
-        let w = _mm256_set1_ps(w);
-        for (j, acc) in acc_a.iter_mut().enumerate().take(AC * KB) {
-            // SAFETY: within the row (above).
-            let v = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
-            *acc = _mm256_fmadd_ps(w, v, *acc);
-        }
+        // SAFETY: as above.
+        unsafe { accumulate(&mut acc_a, AC * KB, w, p) };
     }
-    let mut c = [0f32; 3];
-    for (ch, out) in c.iter_mut().enumerate() {
-        let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
-        let mut d = _mm256_mul_ps(acc_a[ai], acc_s[si]);
-        for j in 1..KB {
-            d = _mm256_fmadd_ps(acc_a[ai + j], acc_s[si + j], d);
-        }
-        *out = hsum(d);
-    }
-    (c, wsum)
+    (channel_dots::<KB, AC, SC>(&acc_a, &acc_s), wsum)
 }
 
 /// [`linear`] over the pairs [`combine`] makes of `lights` × `views`, without making them (nor
@@ -213,8 +332,9 @@ fn linear<const KB: usize, const AC: usize, const SC: usize>(
 /// blended before the spatial ones, so that the spatial rows' loads stay next to their FMAs
 /// (blended first, the compiler sank the FMAs below the angular loop and parked the 24 loaded
 /// vectors on the stack).
+#[inline]
 #[target_feature(enable = "avx2,fma")]
-fn linear_weights<const KB: usize, const AC: usize, const SC: usize>(
+fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
     f: &Factors,
     lights: &Weights3,
     views: &Weights3,
@@ -222,8 +342,8 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize>(
     b: &[f32; 4],
 ) -> ([f32; 3], f32) {
     const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
-    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
-    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    let (a_base, sa) = (A::values(&f.angular).as_ptr(), f.angular.stride);
+    let (s_base, ss) = (S::values(&f.spatial).as_ptr(), f.spatial.stride);
     debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
     // The pairs `combine` makes: the lights of weight > 0 (not ≤ 0), each with the views of
     // weight > 0, light-major. Written out pair by pair (macros, constant indices), so that the
@@ -270,7 +390,7 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize>(
         None => [1.0; 3],
     };
     // SAFETY: `spatial_row` wraps into [0, width·height) = the side's rows, and a row holds
-    // `stride` ≥ SC·KB·LANES floats.
+    // `stride` ≥ SC·KB·LANES values.
     macro_rules! srow {
         ($t:literal) => {
             unsafe { s_base.add(f.spatial_row(texels[$t].0, texels[$t].1) * ss) }
@@ -311,49 +431,32 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize>(
             // data hold the cosine.
             let w = lw[i] * wv * lc[i];
             wsum += w;
-            // SAFETY: the row is in range (checked above); a row holds ≥ AC·KB·LANES floats.
-            let p = unsafe { a_base.add(lo[i] + o) };
-            let w = _mm256_set1_ps(w);
-            for (k, acc) in acc_a.iter_mut().enumerate().take(AC * KB) {
-                // SAFETY: within the row (above).
-                let v = unsafe { _mm256_loadu_ps(p.add(k * LANES)) };
-                *acc = _mm256_fmadd_ps(w, v, *acc);
-            }
+            // SAFETY: the row is in range (checked above) and holds ≥ AC·KB·LANES values; the
+            // CPU features are the caller's.
+            unsafe { accumulate(&mut acc_a, AC * KB, w, a_base.add(lo[i] + o)) };
         }
     }
     let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
     for (&p, &bw) in srows.iter().zip(b) {
-        let w = _mm256_set1_ps(bw);
-        for (k, acc) in acc_s.iter_mut().enumerate().take(SC * KB) {
-            // SAFETY: within the row (above).
-            let v = unsafe { _mm256_loadu_ps(p.add(k * LANES)) };
-            *acc = _mm256_fmadd_ps(w, v, *acc);
-        }
+        // SAFETY: within the row (above).
+        unsafe { accumulate(&mut acc_s, SC * KB, bw, p) };
     }
-    let mut c = [0f32; 3];
-    for (ch, out) in c.iter_mut().enumerate() {
-        let (ai, si) = (block::<KB>(AC, ch), block::<KB>(SC, ch));
-        let mut d = _mm256_mul_ps(acc_a[ai], acc_s[si]);
-        for j in 1..KB {
-            d = _mm256_fmadd_ps(acc_a[ai + j], acc_s[si + j], d);
-        }
-        *out = hsum(d);
-    }
-    (c, wsum)
+    (channel_dots::<KB, AC, SC>(&acc_a, &acc_s), wsum)
 }
 
 /// Every (pair, tap) product's channels from one angular row held in registers against the four
 /// spatial rows, decoded and blended (logarithmic models).
+#[inline]
 #[target_feature(enable = "avx2,fma")]
-fn decoded<const KB: usize, const AC: usize, const SC: usize>(
+fn decoded<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
     f: &Factors,
     pairs: &[(u32, u32, f32)],
     texels: &[(u32, u32); 4],
     b: &[f32; 4],
 ) -> Vec3 {
     const { assert!(KB * 3 <= MAX_BLOCKS && (AC == 1 || AC == 3) && (SC == 1 || SC == 3)) };
-    let (a_base, sa) = (f.angular.data().as_ptr(), f.angular.stride);
-    let (s_base, ss) = (f.spatial.data().as_ptr(), f.spatial.stride);
+    let (a_base, sa) = (A::values(&f.angular).as_ptr(), f.angular.stride);
+    let (s_base, ss) = (S::values(&f.spatial).as_ptr(), f.spatial.stride);
     debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
     // SAFETY: as in `linear`.
     let rows = texels.map(|(x, y)| unsafe { s_base.add(f.spatial_row(x, y) * ss) });
@@ -364,8 +467,8 @@ fn decoded<const KB: usize, const AC: usize, const SC: usize>(
         let p = unsafe { a_base.add(f.angular_row(l, v) * sa) };
         let mut a = [_mm256_setzero_ps(); MAX_BLOCKS];
         for (j, r) in a.iter_mut().enumerate().take(AC * KB) {
-            // SAFETY: within the row.
-            *r = unsafe { _mm256_loadu_ps(p.add(j * LANES)) };
+            // SAFETY: within the row; the CPU features are the caller's.
+            *r = unsafe { A::load8(p.add(j * LANES)) };
         }
         let mut sums = [[0f32; 4]; 3];
         for (ch, sum) in sums.iter_mut().enumerate() {
@@ -373,8 +476,8 @@ fn decoded<const KB: usize, const AC: usize, const SC: usize>(
             let mut d = [_mm256_setzero_ps(); 4];
             for (dt, &row) in d.iter_mut().zip(&rows) {
                 for j in 0..KB {
-                    // SAFETY: within the row.
-                    let s = unsafe { _mm256_loadu_ps(row.add((si + j) * LANES)) };
+                    // SAFETY: within the row; the CPU features are the caller's.
+                    let s = unsafe { S::load8(row.add((si + j) * LANES)) };
                     *dt = _mm256_fmadd_ps(a[ai + j], s, *dt);
                 }
             }
@@ -395,11 +498,20 @@ fn used(w: f32) -> bool {
     !(w <= 0.0)
 }
 
-/// Asks for the cache lines of the `floats` floats at `p` (a hint: nothing is read).
+/// Asks for the cache lines of the `n` values at `p` (a hint: nothing is read): one per 64
+/// bytes from `p`, a count known at compile time. That covers the row when it starts on a line
+/// (f32 sides), and on half sides, whose rows start on a line or half-way (rows of whole
+/// [`HALF_STEP`](super::super::HALF_STEP)s), for every specialised size: a row of more than 32
+/// bytes that starts half-way has a length ≡ 16 or 32 mod 64 (checked in debug builds).
 #[inline(always)]
-fn prefetch_row(p: *const f32, floats: usize) {
-    for line in 0..floats.div_ceil(16) {
-        crate::slice::prefetch_line(p.wrapping_add(16 * line) as usize);
+fn prefetch_row<E>(p: *const E, n: usize) {
+    let bytes = n * size_of::<E>();
+    debug_assert!(
+        (p as usize % 64 + bytes).div_ceil(64) <= bytes.div_ceil(64),
+        "row at {p:?} of {bytes} bytes"
+    );
+    for line in 0..bytes.div_ceil(64) {
+        crate::slice::prefetch_line(p as usize + 64 * line);
     }
 }
 

@@ -5,13 +5,15 @@
 //! per dataset (`is_x86_feature_detected!`) and picks, for the common padded sizes (K ≤ 32), a
 //! kernel specialised to that size and to which side is shared, so that the blended rows stay
 //! in registers; anything else gets the portable loops compiled with AVX2 enabled, and a CPU
-//! without AVX2 the portable loops as they are.
+//! without AVX2 the portable loops as they are. A side held as IEEE halves
+//! ([`Factors::pack_half`]) exists only where the CPU also has F16C and K ≤ 32, and gets the
+//! specialised kernels that widen its rows on load.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 pub(crate) mod portable;
 
-use super::Factors;
+use super::{Factors, Side};
 use crate::directions::Weights3;
 use glam::Vec3;
 
@@ -48,15 +50,34 @@ impl Kernels {
         name: "portable",
     };
 
-    /// The fastest kernels this CPU runs for `kp` padded components with the given sides
-    /// shared by all channels.
-    pub fn select(kp: usize, angular_shared: bool, spatial_shared: bool) -> Kernels {
+    /// The fastest kernels this CPU runs for `kp` padded components with these sides (shared
+    /// by all channels or not, f32 or halves).
+    pub fn select(kp: usize, angular: &Side, spatial: &Side) -> Kernels {
+        let half = [angular.is_half(), spatial.is_half()];
+        // Half sides are made only where the kernels can read them.
+        assert!(
+            half == [false; 2] || Kernels::half_supported(kp),
+            "factored BTF: half rows without a kernel for them (K = {kp})"
+        );
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
-            return avx2::select(kp, angular_shared, spatial_shared);
+            return avx2::select(kp, angular.shared, spatial.shared, half);
         }
-        let _ = (kp, angular_shared, spatial_shared);
         Kernels::PORTABLE
+    }
+
+    /// Whether a kernel reading half-precision rows exists for `kp` padded components on this
+    /// CPU: AVX2, FMA and F16C, and a specialised size (K ≤ 32).
+    pub fn half_supported(kp: usize) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("f16c")
+        {
+            return avx2::specialised(kp);
+        }
+        let _ = kp;
+        false
     }
 }

@@ -1,7 +1,7 @@
 //! The portable kernels: plain loops over 8-float chunks that any target vectorises, and the
 //! reference the specialised kernels are tested against.
 
-use super::super::{Factors, axpy, dot};
+use super::super::{Factors, HALF_MAX, Side, axpy, dot};
 use crate::directions::{Weights3, combine};
 use glam::Vec3;
 
@@ -55,10 +55,10 @@ fn blend(
     for &(l, v, w) in pairs {
         let w = f.pair_weight(l, w);
         wsum += w;
-        axpy(a, w, f.angular.row(f.angular_row(l, v)));
+        axpy_row(a, w, &f.angular, f.angular_row(l, v));
     }
     for (&(x, y), &bw) in texels.iter().zip(b) {
-        axpy(s, bw, f.spatial.row(f.spatial_row(x, y)));
+        axpy_row(s, bw, &f.spatial, f.spatial_row(x, y));
     }
     let kp = f.kp;
     let mut c = [0f32; 3];
@@ -68,6 +68,18 @@ fn blend(
         *out = dot(&a[ao..ao + kp], &s[so..so + kp]);
     }
     (c, wsum)
+}
+
+/// `y += w · row r of the side`: an f32 row read in place; a half row (only where the
+/// specialised kernels serve it, so reached through [`Factors::eval_portable`]) widened first.
+#[inline(always)]
+fn axpy_row(y: &mut [f32], w: f32, side: &Side, r: usize) {
+    if side.is_half() {
+        let mut buf = [0f32; HALF_MAX];
+        axpy(y, w, side.row_f32(r, &mut buf));
+    } else {
+        axpy(y, w, side.row(r));
+    }
 }
 
 /// Decode every (pair, tap) product, then blend (logarithmic colour models).
