@@ -771,18 +771,51 @@ mod tests {
                 for j in 0..360 {
                     let th = 90.0 * i as f32 / 400.0;
                     let p = dir(th, j as f32 + 0.37 * i as f32);
-                    // The lookup as it was: every candidate of the unpruned cell in order.
-                    let legacy = full
-                        .grid
-                        .candidates(p)
-                        .iter()
-                        .find_map(|&ti| inside(&full.tris[ti as usize], p))
-                        .unwrap_or_else(|| full.rim_weights(p));
-                    let (a, b) = (pruned.weights(p), legacy);
+                    let (a, b) = (pruned.weights(p), legacy_weights(&full, p));
                     let bits = |w: Weights3| w.map(|(i, x)| (i, x.to_bits()));
                     assert_eq!(bits(a), bits(b), "set {k}, θ {th}, φ {j}");
                 }
             }
+        }
+    }
+
+    /// The lookup as it was before the grid's shortcuts: every candidate of the unpruned cell in
+    /// order, each through `inside`, else the rim edges of the rim grid's list, the best by the
+    /// same key as `rim_weights`.
+    fn legacy_weights(full: &DirectionInterpolator, p: Vec3) -> Weights3 {
+        full.grid
+            .candidates(p)
+            .iter()
+            .find_map(|&ti| inside(&full.tris[ti as usize], p))
+            .unwrap_or_else(|| {
+                let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
+                for &i in full.rim_grid.candidates(p) {
+                    let (score, w, interior) = rim_projection(&full.rim[i as usize], p);
+                    let key = if interior { score + RIM_TIE } else { score };
+                    if key > best.0 {
+                        best = (key, w);
+                    }
+                }
+                finish(best.1)
+            })
+    }
+
+    proptest! {
+        /// The lookup (the small table's candidates, then the pruned list) gives the legacy
+        /// lookup's weights to the bit on fresh random directions: anywhere, beyond the outer
+        /// ring (the rim) and on the horizon itself. A guard for changes to the grid.
+        #[test]
+        fn lookup_equals_legacy_to_the_bit(
+            k in 0usize..3,
+            th in prop_oneof![0.0f32..90.0, 70.0f32..90.0, Just(90.0f32)],
+            ph in 0.0f32..360.0,
+        ) {
+            static FULL: std::sync::OnceLock<Vec<DirectionInterpolator>> = std::sync::OnceLock::new();
+            let full = &FULL.get_or_init(|| (0..sets().len()).map(unpruned).collect())[k];
+            let p = dir(th, ph);
+            let bits = |w: Weights3| w.map(|(i, x)| (i, x.to_bits()));
+            let it = interp(k, Interpolation::Delaunay);
+            prop_assert_eq!(bits(it.weights(p)), bits(legacy_weights(full, p)));
         }
     }
 
