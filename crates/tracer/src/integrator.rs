@@ -68,6 +68,20 @@ fn light_value(
     }
 }
 
+/// Applies a deferred bounce's value f/pdf to `beta`, if there is one: false when the path
+/// carries nothing after it (zero or not finite) and ends.
+#[inline(always)]
+fn apply_deferred(
+    beta: &mut Vec3,
+    pending: Option<(crate::bsdf::Bsdf<'_>, crate::bsdf::DeferredSample)>,
+) -> bool {
+    if let Some((b, s)) = pending {
+        *beta *= b.value(&s) / s.pdf;
+        return *beta != Vec3::ZERO && beta.is_finite();
+    }
+    true
+}
+
 impl Integrator<'_> {
     /// Ray offset scale at `p`.
     #[inline]
@@ -101,11 +115,8 @@ impl Integrator<'_> {
             let Some(hit) = hit else {
                 let le = self.env.le(d);
                 if le != Vec3::ZERO {
-                    if let Some((b, s)) = pending.take() {
-                        beta *= b.value(&s) / s.pdf;
-                        if beta == Vec3::ZERO || !beta.is_finite() {
-                            break;
-                        }
+                    if !apply_deferred(&mut beta, pending.take()) {
+                        break;
                     }
                     let w = if depth == 0 || !env_sampled {
                         1.0
@@ -116,11 +127,8 @@ impl Integrator<'_> {
                 }
                 break;
             };
-            if let Some((b, s)) = pending.take() {
-                beta *= b.value(&s) / s.pdf;
-                if beta == Vec3::ZERO || !beta.is_finite() {
-                    break;
-                }
+            if !apply_deferred(&mut beta, pending.take()) {
+                break;
             }
             let si = scene.interaction(hit.triangle, hit.bary, hit.t, o, d);
             let Some(slot) = scene.materials.get(si.material as usize) else {

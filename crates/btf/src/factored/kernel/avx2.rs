@@ -259,6 +259,34 @@ unsafe fn accumulate<E: Elem>(acc: &mut [__m256; MAX_BLOCKS], blocks: usize, w: 
     }
 }
 
+/// Prefetches every line of the four spatial rows (`linear`'s and `linear_weights`' first step).
+#[inline(always)]
+fn prefetch_rows<const KB: usize, const SC: usize, S>(srows: &[*const S; 4]) {
+    for &p in srows {
+        prefetch_row(p, SC * KB * LANES);
+    }
+}
+
+/// The four spatial rows blended by the tap weights `b`, in tap order from zero: the spatial
+/// half of `linear` and `linear_weights`. Always inlined, so without a `target_feature` of its
+/// own (the two may not be combined): it runs in its caller's.
+///
+/// # Safety
+/// Each row holds ≥ `SC·KB·8` values; the CPU has AVX2, FMA and what `S::load8` needs.
+#[inline(always)]
+unsafe fn blend_spatial<const KB: usize, const SC: usize, S: Elem>(
+    srows: &[*const S; 4],
+    b: &[f32; 4],
+) -> [__m256; MAX_BLOCKS] {
+    // SAFETY: AVX is the caller's.
+    let mut acc = [unsafe { _mm256_setzero_ps() }; MAX_BLOCKS];
+    for (&p, &bw) in srows.iter().zip(b) {
+        // SAFETY: the row and the CPU features are the caller's.
+        unsafe { accumulate(&mut acc, SC * KB, bw, p) };
+    }
+    acc
+}
+
 /// The per-channel dot products of the blended angular and spatial rows: per channel one
 /// product and `KB − 1` FMAs over its blocks, then the lane sum.
 #[inline]
@@ -307,17 +335,12 @@ fn linear<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
         *slot = (unsafe { a_base.add(f.angular_row(l, v) * sa) }, w);
     }
     let n = pairs.len().min(9);
-    for &p in &srows {
-        prefetch_row(p, SC * KB * LANES);
-    }
+    prefetch_rows::<KB, SC, S>(&srows);
     for &(p, _) in &arows[..n] {
         prefetch_row(p, AC * KB * LANES);
     }
-    let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
-    for (&p, &bw) in srows.iter().zip(b) {
-        // SAFETY: within the row (above); the CPU features are the caller's.
-        unsafe { accumulate(&mut acc_s, SC * KB, bw, p) };
-    }
+    // SAFETY: within the rows (above); the CPU features are the caller's.
+    let acc_s = unsafe { blend_spatial::<KB, SC, S>(&srows, b) };
     let mut acc_a = [_mm256_setzero_ps(); MAX_BLOCKS];
     for &(p, w) in &arows[..n] {
         // SAFETY: as above.
@@ -398,9 +421,7 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S:
     }
     let srows = [srow!(0), srow!(1), srow!(2), srow!(3)];
     // Every row's lines asked for first, so that their misses overlap (as `linear` does).
-    for &p in &srows {
-        prefetch_row(p, SC * KB * LANES);
-    }
+    prefetch_rows::<KB, SC, S>(&srows);
     // The used views compacted (offset, weight), in order: each used light then runs a short
     // loop over them, with no per-pair test.
     let mut uo = [0usize; 3];
@@ -436,11 +457,8 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S:
             unsafe { accumulate(&mut acc_a, AC * KB, w, a_base.add(lo[i] + o)) };
         }
     }
-    let mut acc_s = [_mm256_setzero_ps(); MAX_BLOCKS];
-    for (&p, &bw) in srows.iter().zip(b) {
-        // SAFETY: within the row (above).
-        unsafe { accumulate(&mut acc_s, SC * KB, bw, p) };
-    }
+    // SAFETY: within the rows (above); the CPU features are the caller's.
+    let acc_s = unsafe { blend_spatial::<KB, SC, S>(&srows, b) };
     (channel_dots::<KB, AC, SC>(&acc_a, &acc_s), wsum)
 }
 
