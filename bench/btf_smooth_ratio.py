@@ -7,7 +7,10 @@
 Compresses the demo's two datasets at K components into --btf-dir (once; kept for later runs),
 then renders the demo in both modes, `.btf` files and `--smooth`, **at the same time, one thread
 each**, so that the two renders of a round share whatever else the machine is doing: on a shared,
-noisy VM the ratio of a pair is steadier than either time. CPU time (user + system) of each
+noisy VM the ratio of a pair is steadier than either time. With --sequential they run one after
+the other instead (btf first in odd rounds, smooth first in even ones): on a VM whose two cores
+slow each other down unevenly (seen on a Zen 5 guest, where pairs spread by ±20 % and sequential
+runs by ±3 %) that is the steadier of the two. CPU time (user + system) of each
 render comes from `wait4`, per child. Prints per round both CPU times and their ratio, then the
 median ratio, rays per sample of both modes (equal rays per sample mean the ratio is material
 cost, not path length) and the BTF time per evaluation the renderer reports (sampled wall time of
@@ -35,13 +38,25 @@ def load():
     return os.getloadavg()[0]
 
 
-def run_pair(bin_path, btf_args, spp, out_dir, tag):
-    """Starts the `.btf` and `--smooth` renders together; returns {mode: (cpu_s, log)}."""
+def run_pair(bin_path, btf_args, spp, out_dir, tag, sequential=False, smooth_first=False):
+    """Runs the `.btf` and `--smooth` renders, together or one after the other (in the order
+    `smooth_first` says); returns {mode: (cpu_s, log)}."""
     common = ["--spp", str(spp), "--threads", "1", "--progress", "none"]
     modes = {
         "btf": btf_args,
         "smooth": ["--smooth"],
     }
+    if sequential:
+        order = ["smooth", "btf"] if smooth_first else ["btf", "smooth"]
+        result = {}
+        for mode in order:
+            result.update(run_pair_of(bin_path, {mode: modes[mode]}, common, out_dir, tag))
+        return result
+    return run_pair_of(bin_path, modes, common, out_dir, tag)
+
+
+def run_pair_of(bin_path, modes, common, out_dir, tag):
+    """Starts the renders of `modes` together; returns {mode: (cpu_s, log)}."""
     procs = {}
     for mode, extra in modes.items():
         log = open(os.path.join(out_dir, f"{tag}-{mode}.log"), "w+")
@@ -90,6 +105,9 @@ def main():
     ap.add_argument("--components", type=int, default=16)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--sequential", action="store_true",
+                    help="one render at a time (the order alternating by round), for machines "
+                         "whose two cores slow each other down unevenly")
     a = ap.parse_args()
     os.makedirs(a.btf_dir, exist_ok=True)
     btf_args = []
@@ -104,13 +122,14 @@ def main():
     ratios = {name: [] for name, _ in binaries}
     paired = []
     last = {}
+    how = "one after the other" if a.sequential else "at the same time"
     print(f"demo 640x427, {a.spp} spp, K = {a.components}, one thread per render, "
-          f"the two modes at the same time (CPU s)")
+          f"the two modes {how} (CPU s)")
     for r in range(1, a.rounds + 1):
         cpu = {}
         for name, b in binaries:
             before = load()
-            res = run_pair(b, btf_args, a.spp, a.btf_dir, name)
+            res = run_pair(b, btf_args, a.spp, a.btf_dir, name, a.sequential, r % 2 == 0)
             bt, st = res["btf"][0], res["smooth"][0]
             ratios[name].append(bt / st)
             cpu[name] = bt

@@ -348,6 +348,12 @@ proptest! {
     }
 }
 
+/// An interpolation weight as kernels may see one: mostly in [0, 1), often an exact zero, and
+/// now and then −0 or negative (both dropped by `combine`, as every kernel must drop them).
+fn weight() -> impl Strategy<Value = f32> {
+    prop_oneof![4 => 0f32..1.0, 2 => Just(0f32), 1 => Just(-0f32), 1 => -1f32..0.0]
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
     /// Evaluating from light and view weights gives what evaluating the pairs `combine` makes of
@@ -356,8 +362,8 @@ proptest! {
     #[test]
     fn weights_entry_equals_combined_pairs(
         c in case(),
-        lw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
-        vw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        lw in prop::array::uniform3((0u32..100, weight())),
+        vw in prop::array::uniform3((0u32..100, weight())),
         taps in prop::array::uniform4((0u32..20, 0u32..20, 0f32..1.0)),
     ) {
         let f = build(&c);
@@ -386,8 +392,8 @@ proptest! {
     fn half_rows_equal_f32_rows(
         c in half_case(),
         picks in prop::collection::vec((0u32..100, 0u32..100, 0f32..1.0), 1..=9),
-        lw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
-        vw in prop::array::uniform3((0u32..100, prop_oneof![Just(0f32), 0f32..1.0])),
+        lw in prop::array::uniform3((0u32..100, weight())),
+        vw in prop::array::uniform3((0u32..100, weight())),
         taps in prop::array::uniform4((0u32..20, 0u32..20, 0f32..1.0)),
     ) {
         let f = build(&c);

@@ -351,10 +351,17 @@ fn linear<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
 
 /// [`linear`] over the pairs [`combine`] makes of `lights` × `views`, without making them (nor
 /// an array of row addresses): the same pairs in the same order, the same weights and the same
-/// fused multiply-adds per accumulator, so the same value to the bit. The angular rows are
-/// blended before the spatial ones, so that the spatial rows' loads stay next to their FMAs
-/// (blended first, the compiler sank the FMAs below the angular loop and parked the 24 loaded
-/// vectors on the stack).
+/// fused multiply-adds per accumulator, so the same value to the bit.
+///
+/// Straight-line code over all 9 (light, view) slots, light-major: a slot that `combine` drops
+/// (either weight ≤ 0) reads pair (0, 0)'s row with weight +0 instead of being skipped, so no
+/// loop, branch or compacted list is kept (branches, loops and their spills were half of the
+/// kernel's instructions). The value is unchanged to the bit: the accumulators start at +0 and
+/// can never be −0 (an exact zero sum rounds to +0, and no product of a weight and a finite
+/// factor underflows), so `fma(+0, v, acc)` = `acc`; `wsum + 0` likewise. No prefetches: in
+/// straight-line code every row's loads are independent and issue at once, so their misses
+/// overlap anyway (and the compiler sank the prefetches below the loads). The spatial rows are
+/// blended channel by channel and dotted at once, which keeps the values in registers.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S: Elem>(
@@ -369,8 +376,7 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S:
     let (s_base, ss) = (S::values(&f.spatial).as_ptr(), f.spatial.stride);
     debug_assert!(AC * KB * LANES <= sa && SC * KB * LANES <= ss);
     // The pairs `combine` makes: the lights of weight > 0 (not ≤ 0), each with the views of
-    // weight > 0, light-major. Written out pair by pair (macros, constant indices), so that the
-    // weights and offsets stay in registers and no loop state is kept.
+    // weight > 0, light-major. Unused entries stand for index 0.
     let [(l0, lw0), (l1, lw1), (l2, lw2)] = *lights;
     let [(v0, vw0), (v1, vw1), (v2, vw2)] = *views;
     let (lu, vu) = (
@@ -378,40 +384,37 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S:
         [used(vw0), used(vw1), used(vw2)],
     );
     let (lw, vw) = ([lw0, lw1, lw2], [vw0, vw1, vw2]);
-    // Every used pair's row in range ([`Factors::angular_row`]'s check, made once per side):
-    // l < lights, and l + lights·v < rows for the largest used l. Plain scalar code: iterator
-    // chains over these little arrays compiled to stack traffic.
+    let pick = |u: bool, i: u32| if u { i as usize } else { 0 };
+    let l = [pick(lu[0], l0), pick(lu[1], l1), pick(lu[2], l2)];
+    let v = [pick(vu[0], v0), pick(vu[1], v1), pick(vu[2], v2)];
+    // Every pair's row in range ([`Factors::angular_row`]'s check, made once): every light
+    // below the light count, and the largest light with the largest view below the row count.
     let nl = f.lights;
-    let (l0, l1, l2) = (l0 as usize, l1 as usize, l2 as usize);
-    let lmax = (if lu[0] { l0 } else { 0 })
-        .max(if lu[1] { l1 } else { 0 })
-        .max(if lu[2] { l2 } else { 0 });
-    let rows = f.angular.rows();
+    let (lmax, vmax) = (l[0].max(l[1]).max(l[2]), v[0].max(v[1]).max(v[2]));
     assert!(
-        (!lu[0] || l0 < nl)
-            && (!lu[1] || l1 < nl)
-            && (!lu[2] || l2 < nl)
-            && (!vu[0] || lmax + nl * (v0 as usize) < rows)
-            && (!vu[1] || lmax + nl * (v1 as usize) < rows)
-            && (!vu[2] || lmax + nl * (v2 as usize) < rows),
+        lmax < nl && lmax + nl * vmax < f.angular.rows(),
         "factored BTF: pairs of lights {lights:?} and views {views:?} out of range"
     );
-    // Row offsets (floats): pair (l, v) starts at l·sa + v·nl·sa.
-    let lo = [l0 * sa, l1 * sa, l2 * sa];
-    let vo = [
-        v0 as usize * nl * sa,
-        v1 as usize * nl * sa,
-        v2 as usize * nl * sa,
-    ];
     // The cosine of each used light when the data lack it ([`Factors::pair_weight`]), else 1.
     let lc = match f.cos_light.as_deref() {
         Some(c) => [
-            if lu[0] { c[l0] } else { 1.0 },
-            if lu[1] { c[l1] } else { 1.0 },
-            if lu[2] { c[l2] } else { 1.0 },
+            if lu[0] { c[l[0]] } else { 1.0 },
+            if lu[1] { c[l[1]] } else { 1.0 },
+            if lu[2] { c[l[2]] } else { 1.0 },
         ],
         None => [1.0; 3],
     };
+    // Slot (i, j): its row offset (floats) and weight, (w_l·w_v)·cos θ_l as `combine` and
+    // `pair_weight` make it (× 1 exactly when the data hold the cosine); row 0 and +0 unused.
+    let mut off = [0usize; 9];
+    let mut w = [0f32; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            let on = lu[i] & vu[j];
+            off[3 * i + j] = if on { (l[i] + nl * v[j]) * sa } else { 0 };
+            w[3 * i + j] = if on { lw[i] * vw[j] * lc[i] } else { 0.0 };
+        }
+    }
     // SAFETY: `spatial_row` wraps into [0, width·height) = the side's rows, and a row holds
     // `stride` ≥ SC·KB·LANES values.
     macro_rules! srow {
@@ -420,46 +423,61 @@ fn linear_weights<const KB: usize, const AC: usize, const SC: usize, A: Elem, S:
         };
     }
     let srows = [srow!(0), srow!(1), srow!(2), srow!(3)];
-    // Every row's lines asked for first, so that their misses overlap (as `linear` does).
-    prefetch_rows::<KB, SC, S>(&srows);
-    // The used views compacted (offset, weight), in order: each used light then runs a short
-    // loop over them, with no per-pair test.
-    let mut uo = [0usize; 3];
-    let mut uw = [0f32; 3];
-    let mut nv = 0;
-    for j in 0..3 {
-        if vu[j] {
-            uo[nv] = vo[j];
-            uw[nv] = vw[j];
-            nv += 1;
-        }
-    }
-    for i in 0..3 {
-        if lu[i] {
-            for &o in &uo[..nv] {
-                prefetch_row(a_base.wrapping_add(lo[i] + o), AC * KB * LANES);
-            }
-        }
-    }
     let mut wsum = 0.0f32;
     let mut acc_a = [_mm256_setzero_ps(); MAX_BLOCKS];
-    for i in 0..3 {
-        if !lu[i] {
-            continue;
-        }
-        for (&o, &wv) in uo[..nv].iter().zip(&uw[..nv]) {
-            // (w_l·w_v)·cos θ_l as `combine` and `pair_weight` make it; × 1 exactly when the
-            // data hold the cosine.
-            let w = lw[i] * wv * lc[i];
-            wsum += w;
-            // SAFETY: the row is in range (checked above) and holds ≥ AC·KB·LANES values; the
-            // CPU features are the caller's.
-            unsafe { accumulate(&mut acc_a, AC * KB, w, a_base.add(lo[i] + o)) };
-        }
+    for (&o, &w) in off.iter().zip(&w) {
+        wsum += w;
+        // SAFETY: the row is in range (checked above) and holds ≥ AC·KB·LANES values; the
+        // CPU features are the caller's.
+        unsafe { accumulate(&mut acc_a, AC * KB, w, a_base.add(o)) };
     }
     // SAFETY: within the rows (above); the CPU features are the caller's.
-    let acc_s = unsafe { blend_spatial::<KB, SC, S>(&srows, b) };
-    (channel_dots::<KB, AC, SC>(&acc_a, &acc_s), wsum)
+    let c = unsafe { spatial_dots::<KB, AC, SC, S>(&acc_a, &srows, b) };
+    (c, wsum)
+}
+
+/// [`channel_dots`] of the blended angular rows `acc_a` with the four spatial rows blended by
+/// `b`, blending each channel's spatial blocks just before its dot product (a shared spatial
+/// side once): the same FMAs per block as [`blend_spatial`], in tap order, so the same value
+/// to the bit, with at most `KB` spatial blocks live instead of `SC·KB`.
+///
+/// # Safety
+/// Each row holds ≥ `SC·KB·8` values; the CPU has AVX2, FMA and what `S::load8` needs.
+#[inline(always)]
+unsafe fn spatial_dots<const KB: usize, const AC: usize, const SC: usize, S: Elem>(
+    acc_a: &[__m256; MAX_BLOCKS],
+    srows: &[*const S; 4],
+    b: &[f32; 4],
+) -> [f32; 3] {
+    // SAFETY: AVX is the caller's.
+    let zero = unsafe { _mm256_setzero_ps() };
+    let blend = |first: usize| {
+        let mut s = [zero; MAX_BLOCKS / 3];
+        for (&p, &bw) in srows.iter().zip(b) {
+            // SAFETY: AVX is the caller's.
+            let bw = unsafe { _mm256_set1_ps(bw) };
+            for (j, s) in s.iter_mut().enumerate().take(KB) {
+                // SAFETY: within the row (the caller's), as are the CPU features.
+                unsafe { *s = _mm256_fmadd_ps(bw, S::load8(p.add((first + j) * LANES)), *s) };
+            }
+        }
+        s
+    };
+    let shared = if SC == 1 { blend(0) } else { [zero; MAX_BLOCKS / 3] };
+    let mut c = [0f32; 3];
+    for (ch, out) in c.iter_mut().enumerate() {
+        let s = if SC == 1 { shared } else { blend(ch * KB) };
+        let ai = block::<KB>(AC, ch);
+        // SAFETY: AVX and FMA are the caller's.
+        unsafe {
+            let mut d = _mm256_mul_ps(acc_a[ai], s[0]);
+            for j in 1..KB {
+                d = _mm256_fmadd_ps(acc_a[ai + j], s[j], d);
+            }
+            *out = hsum(d);
+        }
+    }
+    c
 }
 
 /// Every (pair, tap) product's channels from one angular row held in registers against the four
