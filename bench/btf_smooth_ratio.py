@@ -120,6 +120,7 @@ def main():
         btf_args += ["--btf", f"{material}={f}"]
     binaries = [("new", a.bin)] + ([("base", a.base)] if a.base else [])
     ratios = {name: [] for name, _ in binaries}
+    times = {name: {"btf": [], "smooth": []} for name, _ in binaries}
     paired = []
     last = {}
     how = "one after the other" if a.sequential else "at the same time"
@@ -132,6 +133,8 @@ def main():
             res = run_pair(b, btf_args, a.spp, a.btf_dir, name, a.sequential, r % 2 == 0)
             bt, st = res["btf"][0], res["smooth"][0]
             ratios[name].append(bt / st)
+            times[name]["btf"].append(bt)
+            times[name]["smooth"].append(st)
             cpu[name] = bt
             last[name] = res
             print(f"  round {r} {name:<4} .btf {bt:6.2f}  --smooth {st:6.2f}  "
@@ -146,6 +149,10 @@ def main():
               f".btf {rays_per_sample(res['btf'][1]):.2f}, --smooth "
               f"{rays_per_sample(res['smooth'][1]):.2f}; {evals} BTF evaluations, "
               f"{ns:.0f} ns each")
+        # Interference only ever slows a render down: the fastest of many runs is the one
+        # least disturbed, so the ratio of the fastest times is a second, one-sided estimate.
+        fb, fs = min(times[name]["btf"]), min(times[name]["smooth"])
+        print(f"{name}: fastest .btf {fb:.2f} s, fastest --smooth {fs:.2f} s, ratio {fb / fs:.3f}")
     if paired:
         print(f".btf CPU new / base per round: {', '.join(f'{x:.3f}' for x in paired)}")
 

@@ -147,8 +147,26 @@ fn bench(c: &mut Criterion) {
         let size = b.width() as f32;
         let trace = random_trace(4096, size, 17);
         let pre = prepared(b, &trace);
+        // The tracer's entry: the light and view weights, not their pairs (straight-line
+        // kernel over the 9 slots), against the pairs' loop kernel on the same queries.
+        let wts: Vec<_> = trace
+            .iter()
+            .zip(&pre)
+            .map(|(q, (_, _, taps))| {
+                let none = [(0, 0.0); 3];
+                let l = b.light_weights(q.wi).unwrap_or(none);
+                let v = b.view_weights(q.wo).unwrap_or(none);
+                (l, v, *taps)
+            })
+            .collect();
         let (mut fast, mut full, mut port) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let mut by_weights = f64::INFINITY;
         for _ in 0..3 {
+            let (t, _) = per_call(n / 2, |i| {
+                let (l, v, (t, w)) = &wts[i % wts.len()];
+                black_box(f.eval_weights(l, v, t, w));
+            });
+            by_weights = by_weights.min(t);
             let (t, _) = per_call(n / 2, |i| {
                 let (pairs, k, (t, w)) = &pre[i % pre.len()];
                 black_box(f.eval(&pairs[..*k], t, w));
@@ -175,6 +193,13 @@ fn bench(c: &mut Criterion) {
             port / fast,
             fast / raw_taps
         );
+        if f.color_model().is_linear() {
+            println!(
+                "  {:<28} from the light and view weights {by_weights:>6.1} ns/call: {:.2}× of the pairs' kernel",
+                "",
+                by_weights / fast
+            );
+        }
     }
     let mut g = c.benchmark_group("factored_warm");
     g.throughput(Throughput::Elements(1));
