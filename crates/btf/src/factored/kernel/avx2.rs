@@ -463,7 +463,11 @@ unsafe fn spatial_dots<const KB: usize, const AC: usize, const SC: usize, S: Ele
         }
         s
     };
-    let shared = if SC == 1 { blend(0) } else { [zero; MAX_BLOCKS / 3] };
+    let shared = if SC == 1 {
+        blend(0)
+    } else {
+        [zero; MAX_BLOCKS / 3]
+    };
     let mut c = [0f32; 3];
     for (ch, out) in c.iter_mut().enumerate() {
         let s = if SC == 1 { shared } else { blend(ch * KB) };
