@@ -497,20 +497,24 @@ impl DirectionInterpolator {
     /// The query is outside the triangulated cap: weights of its projection onto the closest boundary
     /// edge (or vertex). Continuous with the in-triangle weights on the boundary.
     fn rim_weights(&self, p: Vec3) -> Weights3 {
-        let mut best = (f32::NEG_INFINITY, [(0u32, 1.0f32), (0, 0.0), (0, 0.0)]);
+        // The best candidate's index is kept, not its weights, and its projection made again at
+        // the end: a select of two words per candidate instead of a branch around a 28-byte copy
+        // (which edge wins is data, so that branch mispredicted). The same edge, so the same
+        // weights: the projection is a pure function of the edge and `p`.
+        let mut best = (f32::NEG_INFINITY, None);
         for &i in self.rim_grid.candidates(p) {
-            let r = &self.rim[i as usize];
-            let (score, w, interior) = rim_projection(r, p);
+            let (score, _, interior) = rim_projection(&self.rim[i as usize], p);
             // Near the wedge of a shared rim vertex, an edge's interior projection and the other
             // edge's clamp to that vertex differ in score by far less than f32 resolves, so a plain
             // comparison flipped between them and the weights jumped by ~2e-3. The interior one is
             // the true nearest point (never farther than the vertex): it wins such ties.
             let key = if interior { score + RIM_TIE } else { score };
-            if key > best.0 {
-                best = (key, w);
-            }
+            best = std::hint::select_unpredictable(key > best.0, (key, Some(i)), best);
         }
-        finish(best.1)
+        finish(match best.1 {
+            Some(i) => rim_projection(&self.rim[i as usize], p).1,
+            None => [(0u32, 1.0f32), (0, 0.0), (0, 0.0)],
+        })
     }
 
     #[inline]
@@ -563,8 +567,9 @@ fn inside(t: &Tri, p: Vec3) -> Option<Weights3> {
 }
 
 /// The closest point of rim edge `r` to `p`: (cosine of the angle to it, its edge weights, whether
-/// it lies inside the edge rather than at an end).
-#[inline]
+/// it lies inside the edge rather than at an end). Always inlined: [`DirectionInterpolator::rim_weights`]
+/// scores every candidate with it (the weights unused there fold away) and weighs the winner.
+#[inline(always)]
 fn rim_projection(r: &RimEdge, p: Vec3) -> (f32, Weights3, bool) {
     let (a, b) = (r.pa, r.pb);
     let q = p - r.m * r.m.dot(p);
@@ -615,13 +620,19 @@ fn finish(mut w: Weights3) -> Weights3 {
             x.1 = if x.1 > 0.0 { 1.0 } else { 0.0 };
         }
     }
-    // Dominant weight first, so a measured direction reads (i, 1), (_, 0), (_, 0).
-    if w[1].1 > w[0].1 {
-        w.swap(0, 1);
-    }
-    if w[2].1 > w[0].1 {
-        w.swap(0, 2);
-    }
+    // Dominant weight first, so a measured direction reads (i, 1), (_, 0), (_, 0). By selects,
+    // not branches: which weight dominates is as good as random from one query to the next, and
+    // these two swaps were the lookup's most mispredicted branches.
+    let w = swap_if(w, 1, w[1].1 > w[0].1);
+    swap_if(w, 2, w[2].1 > w[0].1)
+}
+
+/// `w` with entries 0 and `k` exchanged when `c` holds, by a select (no branch).
+#[inline(always)]
+fn swap_if(mut w: Weights3, k: usize, c: bool) -> Weights3 {
+    let (a, b) = (w[0], w[k]);
+    w[0] = std::hint::select_unpredictable(c, b, a);
+    w[k] = std::hint::select_unpredictable(c, a, b);
     w
 }
 

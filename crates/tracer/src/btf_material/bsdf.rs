@@ -39,7 +39,7 @@ impl BtfBsdf<'_> {
     /// bounces).
     pub fn reads_slices(&self) -> bool {
         self.material.mode == BtfMode::Full
-            && !(self.bounced && self.material.indirect == BtfIndirect::Mean)
+            && !(self.material.indirect == BtfIndirect::Mean && self.bounced)
     }
 
     /// Whether [`Bxdf::prefetch`] can load anything: decoded slices that evaluating reads

@@ -41,8 +41,10 @@ pub struct BtfMaterial {
 }
 
 /// One in this many evaluations is timed; the total is scaled up (two clock reads per call would
-/// cost a tenth of an evaluation).
-const TIMING_STRIDE: u64 = 16;
+/// cost a tenth of an evaluation; one call in 16 still spent 0.3 % of a demo render's CPU time in
+/// the clock reads, a profile showed, and 1 in 256 leaves thousands of timed calls in any render
+/// long enough for the figure to matter).
+const TIMING_STRIDE: u64 = 256;
 
 impl BtfMaterial {
     /// Places `btf` with `tiles` on a material. `Full` builds the sampling tables from the
@@ -135,6 +137,10 @@ impl BtfMaterial {
     /// weights worked out once for every ω_i the integrator will ask about.
     #[inline]
     pub fn at(&self, uv: Vec2, wo: Vec3) -> BtfBsdf<'_> {
+        let taps = match self.mode {
+            BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
+            _ => self.taps(uv),
+        };
         BtfBsdf {
             material: self,
             wo,
@@ -144,10 +150,7 @@ impl BtfMaterial {
                 BtfMode::Full => self.btf.view_weights(wo),
                 _ => None,
             },
-            taps: match self.mode {
-                BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
-                _ => self.taps(uv),
-            },
+            taps,
             lights: Cell::new(None),
         }
     }
@@ -198,7 +201,9 @@ impl BtfMaterial {
             lights
         };
         let calls = self.eval_calls.add(1);
-        if bounced && self.indirect == BtfIndirect::Mean {
+        // The material's setting first: it is the same at every call (a branch that predicts),
+        // where `bounced` alternates along each path.
+        if self.indirect == BtfIndirect::Mean && bounced {
             // Computed when the material was made (Full mode), so this only reads it.
             let Ok(means) = self.btf.slice_means() else {
                 return Vec3::ZERO;

@@ -101,6 +101,30 @@ fn sample_continuous<const N: usize>(cdf: &[f32; N], u: f32, sorted: bool) -> (f
     ((i as f32 + rest) / n as f32, i)
 }
 
+/// The view whose share of [0, 1) holds `x`: the views of weight > 0 (not ≤ 0) in order, each
+/// taking its weight's width, the last of them taking what rounding leaves beyond their sum (the
+/// first view when none is used). By selects, not a loop that breaks: where `x` falls is random
+/// from one draw to the next, and the break was the sampler's most mispredicted branch. The same
+/// subtractions in the same order as that loop, so the same view.
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn pick_view(views: &Weights3, mut x: f32) -> u32 {
+    let mut pick = views[0].0;
+    let mut done = false;
+    for &(v, w) in views {
+        let used = !(w <= 0.0) & !done;
+        pick = std::hint::select_unpredictable(used, v, pick);
+        let stop = used & (x < w);
+        // The subtraction is always made, of w · 1 = w or of w · 0: any select of floats, even
+        // one on their bits, was compiled to a branch (baseline x86-64 has no float blend).
+        // w · 0 = ±0 leaves x as it is (x ≥ 0, never −0) for the finite w ≤ 0 of an unused
+        // view; after the stop x is no longer read.
+        x -= w * (used & !stop) as u8 as f32;
+        done |= stop;
+    }
+    pick
+}
+
 impl BtfSampler {
     /// Builds one table per measured view from the dataset's per-slice mean colours.
     pub fn new(btf: &Btf, means: SliceMeans<'_>) -> BtfSampler {
@@ -147,19 +171,8 @@ impl BtfSampler {
             Vec2::new(u.y, u.x)
         } else {
             // Reuse uc to pick the view: remap the part above the uniform fraction to [0, 1).
-            let mut x = (uc - UNIFORM_FRACTION) / (1.0 - UNIFORM_FRACTION);
-            let mut pick = views[0].0;
-            for &(v, w) in views {
-                if w <= 0.0 {
-                    continue;
-                }
-                pick = v;
-                if x < w {
-                    break;
-                }
-                x -= w;
-            }
-            let p = self.tables[pick as usize].sample(u);
+            let x = (uc - UNIFORM_FRACTION) / (1.0 - UNIFORM_FRACTION);
+            let p = self.tables[pick_view(views, x) as usize].sample(u);
             Vec2::new(p.x, p.y.clamp(0.0, 1.0))
         };
         let cos_t = p.y;
@@ -202,6 +215,51 @@ impl BtfSampler {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// The loop [`pick_view`] replaced, as it was.
+    fn pick_view_loop(views: &Weights3, mut x: f32) -> u32 {
+        let mut pick = views[0].0;
+        for &(v, w) in views {
+            if w <= 0.0 {
+                continue;
+            }
+            pick = v;
+            if x < w {
+                break;
+            }
+            x -= w;
+        }
+        pick
+    }
+
+    /// A view weight as the interpolators give them (≥ 0, exact zeros and ones common), or a
+    /// negative or NaN one that no interpolator gives, which must not change the pick either.
+    fn view_weight() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(1.0f32),
+            0.0f32..1.0,
+            -1.0f32..0.0,
+            Just(-0.0f32),
+            Just(f32::NAN),
+        ]
+    }
+
+    proptest! {
+        /// The branch-free pick is the loop's, for fresh random weights and points (the point
+        /// also on the running sums, where `x < w` ties).
+        #[test]
+        fn pick_view_matches_the_loop(
+            w in [view_weight(), view_weight(), view_weight()],
+            x in 0.0f32..1.0,
+        ) {
+            let views: Weights3 = [(7, w[0]), (11, w[1]), (13, w[2])];
+            let ties = [0.0, w[0], w[0] + w[1], w[1], 1.0 - f32::EPSILON / 2.0];
+            for x in std::iter::once(x).chain(ties.into_iter().filter(|t| (0.0..1.0).contains(t))) {
+                prop_assert_eq!(pick_view(&views, x), pick_view_loop(&views, x), "x = {}", x);
+            }
+        }
+    }
 
     proptest! {
         /// The flattened table draws the same points and gives the same densities as the
