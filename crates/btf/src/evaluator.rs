@@ -410,6 +410,16 @@ impl Btf {
         }
     }
 
+    /// Starts loading the spatial rows a factored dataset's evaluation at these four source
+    /// texels will read ([`Factors::prefetch_spatial`]); nothing for decoded slices. Never
+    /// changes a value.
+    #[inline]
+    pub fn prefetch_texels(&self, texels: &[(u32, u32); 4]) {
+        if let Store::Factors(f) = &self.store {
+            f.prefetch_spatial(texels);
+        }
+    }
+
     /// Σ_pairs w · Σ_j b[j] · B(pair, texel j): the BTF for weighted (light, view) pairs (from
     /// [`Btf::weights`] or a subset of them) at four integer source texels with weights `b`
     /// (bilinear taps, possibly through a tile map; coordinates wrap). Reads slices through the

@@ -321,6 +321,29 @@ impl Factors {
         x as usize + self.width as usize * y as usize
     }
 
+    /// Asks for the cache lines of the spatial rows of four source texels (a hint: nothing is
+    /// read, no value changes). An evaluation's spatial rows depend on the texels alone, so a
+    /// caller that knows them when a hit is made can have their misses overlap the work before
+    /// the evaluation (a shadow ray), where the kernel could only start them once the light
+    /// weights it waits for exist.
+    #[inline]
+    pub fn prefetch_spatial(&self, texels: &[(u32, u32); 4]) {
+        let side = &self.spatial;
+        let (base, elem) = if side.is_half() {
+            (side.halves().as_ptr() as usize, 2)
+        } else {
+            (side.data().as_ptr() as usize, 4)
+        };
+        let bytes = side.stride * elem;
+        for &(x, y) in texels {
+            let start = base + self.spatial_row(x, y) * bytes;
+            // A row of up to 2 lines wherever it starts (every half row of K ≤ 16 × 3 channels,
+            // and f32 rows of a single line); longer rows' remaining lines are left to the kernel.
+            crate::slice::prefetch_line(start);
+            crate::slice::prefetch_line(start + bytes - 1);
+        }
+    }
+
     /// Σ_pairs Σ_taps w_pair · b_tap · B(pair, tap): the BTF at four source texels (bilinear or
     /// any taps the caller chose, e.g. through a tile map) for weighted (light, view) pairs
     /// (at most 9 are read). Coordinates wrap. Pair indices must be in range (the interpolators

@@ -141,6 +141,11 @@ impl BtfMaterial {
             BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
             _ => self.taps(uv),
         };
+        if self.mode == BtfMode::Full && self.resident {
+            // Resident factors: the spatial rows every evaluation here reads are known now; their
+            // misses overlap the light sampling and shadow ray before the first evaluation.
+            self.btf.prefetch_texels(&taps.0);
+        }
         BtfBsdf {
             material: self,
             wo,
