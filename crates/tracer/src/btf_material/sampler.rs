@@ -1,7 +1,7 @@
 //! Importance sampling of ω_i for a measured BTF (see the module docs of [`super`]).
 
 use crate::bsdf::luminance;
-use crate::distribution::{Distribution2D, cdf_density, cdf_sample};
+use crate::distribution::{Distribution2D, cdf_pmf, cdf_sample};
 use btf::{Btf, SliceMeans, Weights3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::TAU;
@@ -28,6 +28,11 @@ const TABLE_FLOATS: usize = (COS_BINS + 1) + COS_BINS * (PHI_BINS + 1);
 #[derive(Clone)]
 struct ViewTable {
     cdf: Box<[f32; TABLE_FLOATS]>,
+    /// The density of each cell, (marginal pmf · COS_BINS) · (row pmf · PHI_BINS) worked out
+    /// once as [`Distribution2D::density`] works it out per call: a density then reads one value
+    /// (one cache line) instead of four from two CDFs on two lines, which missed in the three
+    /// views' tables of every mixture density.
+    density: Box<[f32; COS_BINS * PHI_BINS]>,
     /// Every CDF non-decreasing and free of NaN (always, but for weights summing beyond f32):
     /// then a draw's cell is the count of CDF values ≤ u, see [`sample_continuous`].
     sorted: bool,
@@ -44,7 +49,18 @@ impl ViewTable {
             at += c.len();
         }
         assert_eq!(at, TABLE_FLOATS, "sampling table of unexpected size");
-        let mut t = ViewTable { cdf, sorted: true };
+        let mut t = ViewTable {
+            cdf,
+            density: Box::new([0f32; COS_BINS * PHI_BINS]),
+            sorted: true,
+        };
+        for r in 0..COS_BINS {
+            // `cdf_density`'s arithmetic: the pmf times the bin count, of each CDF, multiplied.
+            let m = cdf_pmf(t.marginal(), r) * COS_BINS as f32;
+            for c in 0..PHI_BINS {
+                t.density[r * PHI_BINS + c] = m * (cdf_pmf(t.row(r), c) * PHI_BINS as f32);
+            }
+        }
         let sorted = |c: &[f32]| c.windows(2).all(|w| w[0] <= w[1]);
         t.sorted = sorted(t.marginal()) && (0..COS_BINS).all(|r| sorted(t.row(r)));
         t
@@ -72,8 +88,10 @@ impl ViewTable {
     /// [`Distribution2D::density`].
     #[inline]
     fn density(&self, p: Vec2) -> f32 {
+        // `cdf_density`'s cells of p.y and p.x.
         let row = ((p.y * COS_BINS as f32) as usize).min(COS_BINS - 1);
-        cdf_density(self.marginal(), p.y) * cdf_density(self.row(row), p.x)
+        let col = ((p.x * PHI_BINS as f32) as usize).min(PHI_BINS - 1);
+        self.density[row * PHI_BINS + col]
     }
 }
 
