@@ -137,15 +137,6 @@ impl BtfMaterial {
     /// weights worked out once for every ω_i the integrator will ask about.
     #[inline]
     pub fn at(&self, uv: Vec2, wo: Vec3) -> BtfBsdf<'_> {
-        let taps = match self.mode {
-            BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
-            _ => self.taps(uv),
-        };
-        if self.mode == BtfMode::Full && self.resident {
-            // Resident factors: the spatial rows every evaluation here reads are known now; their
-            // misses overlap the light sampling and shadow ray before the first evaluation.
-            self.btf.prefetch_texels(&taps.0);
-        }
         BtfBsdf {
             material: self,
             wo,
@@ -155,7 +146,10 @@ impl BtfMaterial {
                 BtfMode::Full => self.btf.view_weights(wo),
                 _ => None,
             },
-            taps,
+            taps: match self.mode {
+                BtfMode::Preview => ([(0, 0); 4], [0.0; 4]),
+                _ => self.taps(uv),
+            },
             lights: Cell::new(None),
         }
     }
@@ -167,6 +161,12 @@ impl BtfMaterial {
         let mut b = self.at(uv, wo);
         b.set_seed(ctx.random_bits());
         b.set_bounced(ctx.depth > 0);
+        if self.resident && b.reads_slices() {
+            // Resident factors: the spatial rows every evaluation at this vertex reads are known
+            // now; their misses overlap the light sampling and shadow ray before the first
+            // evaluation. Only where evaluating reads them (not a bounce under `Mean`).
+            self.btf.prefetch_texels(&b.taps.0);
+        }
         b
     }
 
